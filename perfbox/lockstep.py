@@ -19,7 +19,7 @@ import pandas as pd
 
 from perfbox import atmosphere as atm
 from perfbox.balance import Schedule
-from perfbox.nodes import Batch, SegmentKind, Status, evaluate_node, flight_condition
+from perfbox.nodes import Batch, Evaluator, SegmentKind, Status, evaluate_node, flight_condition
 from perfbox.segments import COLUMNS, Recorder, Steps, accel_step, climb_step, level_step
 from perfbox.units import FPM, FT, KT
 
@@ -61,6 +61,7 @@ class ProfileRun:
     p: dict[str, Any]
     steps: Steps
     recorder: Recorder
+    evaluate: Evaluator = evaluate_node
     slots: list[Slot] = field(init=False)
     slot_of: IntArray = field(init=False)
     last_slot: IntArray = field(init=False)
@@ -176,7 +177,8 @@ class ProfileRun:
                                  for k, i, _ in parts])
         for k, i, _ in parts:
             self.last_slot[i] = k
-        common = {"steps": self.steps, "recorder": self.recorder, "label": labels}
+        common = {"steps": self.steps, "recorder": self.recorder, "label": labels,
+                  "evaluate": self.evaluate}
         ac, b = self.aircraft, self.batch
         if key == SegmentKind.CLIMB.value:
             finished = climb_step(ac, b, idx, on_mach=t["on_mach"], speed=t["speed"],
@@ -215,17 +217,17 @@ class ProfileRun:
             s = self.slots[int(k)]
             if s.kind is SegmentKind.LEVEL or s.label == "accel_level":
                 c = flight_condition(b, idx, b.h[idx], b.mass[idx], mach=self.p["mach"][idx])
-                node = evaluate_node(self.aircraft, b, idx, SegmentKind.LEVEL, c)
+                node = self.evaluate(self.aircraft, b, idx, SegmentKind.LEVEL, c)
             elif s.kind is SegmentKind.ACCEL:
                 c = flight_condition(b, idx, b.h[idx], b.mass[idx], cas=b.cas[idx])
-                node = evaluate_node(self.aircraft, b, idx, SegmentKind.CLIMB, c,
+                node = self.evaluate(self.aircraft, b, idx, SegmentKind.CLIMB, c,
                                      schedule=Schedule.CAS)
             else:
                 mach = s.schedule is Schedule.MACH
                 speed = self.p["mach"][idx] if mach else b.cas[idx]
                 key = "mach" if mach else "cas"
                 c = flight_condition(b, idx, b.h[idx], b.mass[idx], **{key: speed})
-                node = evaluate_node(self.aircraft, b, idx, SegmentKind.CLIMB, c,
+                node = self.evaluate(self.aircraft, b, idx, SegmentKind.CLIMB, c,
                                      schedule=s.schedule)
             self.recorder.record(b, node, s.label)
 

@@ -13,6 +13,7 @@ GS = sqrt((V cos γ)² − W_c²) + W and the fuel flow.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import TYPE_CHECKING
@@ -28,6 +29,7 @@ from perfbox.units import FT, KT
 
 if TYPE_CHECKING:
     from perfbox.aircraft import Aircraft
+    from perfbox.wind import WindModel
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -57,6 +59,11 @@ class Batch:
     All arrays have one entry per scenario. ``t, x, h, mass, cas`` are the
     current node; ``x_trim`` holds each scenario's last trim solution (the
     warm start of the next one) and ``twist_deg`` its last winglet twist.
+
+    The wind is each scenario's linear law (``wind_tail_kt``,
+    ``wind_gradient_kt_per_ft``, ``wind_cross_kt``) unless ``wind_model`` is
+    given: one model for every scenario, resolved against the track's
+    ``course_deg`` at the ground distance flown when the model needs it.
     """
 
     isa_dev: FloatArray
@@ -71,6 +78,8 @@ class Batch:
     h: FloatArray
     mass: FloatArray
     cas: FloatArray
+    wind_model: WindModel | None = None
+    course_deg: Callable[[FloatArray], FloatArray] | None = None
     fuel: FloatArray = field(init=False)
     x_trim: FloatArray = field(init=False)
     x_unknown: npt.NDArray[np.object_] = field(init=False)
@@ -153,12 +162,35 @@ def flight_condition(
     }
 
 
+def wind_at(batch: Batch, idx: IntArray, altitude: FloatArray
+            ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Wind of the scenarios ``idx`` at pressure altitude ``altitude`` [m].
+
+    Returns
+    -------
+    tail : ndarray
+        Along-track wind [m/s] (positive: tailwind).
+    cross : ndarray
+        Crosswind [m/s].
+    gradient_kt_per_ft : ndarray
+        d(tail)/dh_p [kt/ft].
+    """
+    if batch.wind_model is None:
+        gradient = batch.wind_gradient_kt_per_ft[idx]
+        tail_kt = batch.wind_tail_kt[idx] + gradient * altitude / FT
+        return tail_kt * KT, batch.wind_cross_kt[idx] * KT, gradient
+    course = None if batch.course_deg is None else batch.course_deg(batch.x[idx])
+    w = batch.wind_model.components(altitude / FT, course)
+    shape = np.shape(altitude)
+    return (np.broadcast_to(w.tail_kt, shape) * KT, np.broadcast_to(w.cross_kt, shape) * KT,
+            np.broadcast_to(w.gradient_kt_per_ft, shape))
+
+
 def ground_speed(batch: Batch, idx: IntArray, state: TrimState) -> FloatArray:
     """Ground speed sqrt((V cos γ)² − W_c²) + W(h) [m/s]."""
     along = state.tas * np.cos(state.gamma)
-    cross = batch.wind_cross_kt[idx] * KT
-    tail = (batch.wind_tail_kt[idx] + batch.wind_gradient_kt_per_ft[idx] * state.altitude / FT)
-    return np.sqrt(np.maximum(along**2 - cross**2, 0.0)) + tail * KT
+    tail, cross, _ = wind_at(batch, idx, state.altitude)
+    return np.sqrt(np.maximum(along**2 - cross**2, 0.0)) + tail
 
 
 def _speed_factor(schedule: Schedule | npt.NDArray[np.bool_], c: dict[str, FloatArray]
@@ -189,6 +221,11 @@ def schedule_condition(batch: Batch, idx: IntArray, h: FloatArray, mass: FloatAr
     return flight_condition(batch, idx, h, mass, mach=mach)
 
 
+Evaluator = Callable[..., Node]
+"""A node evaluator with the signature of :func:`evaluate_node` (the trim model's,
+or a database's such as :meth:`perfbox.apdb.APDB.evaluate_node`)."""
+
+
 def _state(
     aircraft: Aircraft,
     batch: Batch,
@@ -200,7 +237,7 @@ def _state(
     vs: FloatArray | None,
     dvdt: FloatArray | None,
 ) -> TrimState:
-    wf = balance.wind_factor(c, batch.wind_gradient_kt_per_ft[idx])
+    wf = balance.wind_factor(c, wind_at(batch, idx, c["altitude"])[2])
     if kind is SegmentKind.LEVEL:
         return balance.make_state(aircraft, c, unknown=Unknown.THRUST, wind_factor=wf)
     n1 = aircraft.engine.n1_rating("MCL", c["altitude"], c["mach"], c["isa_dev"])

@@ -40,6 +40,7 @@ from perfbox import strategy as strat
 from perfbox.balance import Schedule
 from perfbox.nodes import (
     Batch,
+    Evaluator,
     Node,
     SegmentKind,
     Status,
@@ -123,6 +124,7 @@ def climb_step(
     steps: Steps,
     recorder: Recorder,
     label: str | npt.NDArray[np.object_],
+    evaluate: Evaluator = evaluate_node,
 ) -> npt.NDArray[np.bool_]:
     """Advance a climb by one altitude step; return the mask of finished scenarios.
 
@@ -133,7 +135,7 @@ def climb_step(
     """
     h, mass = batch.h[idx], batch.mass[idx]
     c = schedule_condition(batch, idx, h, mass, speed, on_mach)
-    node = evaluate_node(aircraft, batch, idx, SegmentKind.CLIMB, c, schedule=on_mach)
+    node = evaluate(aircraft, batch, idx, SegmentKind.CLIMB, c, schedule=on_mach)
     recorder.record(batch, node, label)
     good = check_trim(batch, node)
     low = good & (node.roc_p < steps.residual_roc)
@@ -156,7 +158,7 @@ def climb_step(
         dt_half = 0.5 * dh / roc
         hm = h0 + 0.5 * dh
         cm = schedule_condition(batch, i, hm, mass[k] - wf * dt_half, speed[k], on_mach[k])
-        mid = evaluate_node(aircraft, batch, i, SegmentKind.CLIMB, cm, schedule=on_mach[k],
+        mid = evaluate(aircraft, batch, i, SegmentKind.CLIMB, cm, schedule=on_mach[k],
                             twist_deg=node.twist_deg[k], optimise=False)
         ok = mid.state.converged & (mid.roc_p > 0.0)
         roc = np.where(ok, mid.roc_p, roc)
@@ -187,6 +189,7 @@ def accel_step(
     steps: Steps,
     recorder: Recorder,
     label: str,
+    evaluate: Evaluator = evaluate_node,
 ) -> npt.NDArray[np.bool_]:
     """Advance an acceleration by one time step; return the mask of finished scenarios.
 
@@ -197,7 +200,7 @@ def accel_step(
     """
     h, mass, cas = batch.h[idx], batch.mass[idx], batch.cas[idx]
     c = flight_condition(batch, idx, h, mass, cas=cas)
-    node = evaluate_node(aircraft, batch, idx, SegmentKind.ACCEL, c, vs=vs, dvdt=dvdt)
+    node = evaluate(aircraft, batch, idx, SegmentKind.ACCEL, c, vs=vs, dvdt=dvdt)
     recorder.record(batch, node, label)
     good = check_trim(batch, node)
     s = node.state
@@ -225,7 +228,7 @@ def accel_step(
     if steps.integrator is Integrator.MIDPOINT:
         cm = flight_condition(batch, i, h0 + 0.5 * rh * dt, mass[k] - 0.5 * wf * dt,
                         tas=v0 + 0.5 * rv * dt)
-        mid = evaluate_node(aircraft, batch, i, SegmentKind.ACCEL, cm,
+        mid = evaluate(aircraft, batch, i, SegmentKind.ACCEL, cm,
                             vs=None if vs is None else vs[k],
                             dvdt=None if dvdt is None else dvdt[k],
                             twist_deg=node.twist_deg[k], optimise=False)
@@ -258,6 +261,7 @@ def level_step(
     steps: Steps,
     recorder: Recorder,
     label: str,
+    evaluate: Evaluator = evaluate_node,
 ) -> npt.NDArray[np.bool_]:
     """Advance level flight at constant Mach by one distance step.
 
@@ -267,7 +271,7 @@ def level_step(
     """
     h, mass = batch.h[idx], batch.mass[idx]
     c = flight_condition(batch, idx, h, mass, mach=mach)
-    node = evaluate_node(aircraft, batch, idx, SegmentKind.LEVEL, c)
+    node = evaluate(aircraft, batch, idx, SegmentKind.LEVEL, c)
     recorder.record(batch, node, label)
     good = check_trim(batch, node)
     limited = good & node.n1_limit
@@ -289,7 +293,7 @@ def level_step(
     gs, wf = node.gs[k], node.wf[k]
     if steps.integrator is Integrator.MIDPOINT:
         cm = flight_condition(batch, i, h[k], mass[k] - 0.5 * wf * dx / gs, mach=mach[k])
-        mid = evaluate_node(aircraft, batch, i, SegmentKind.LEVEL, cm,
+        mid = evaluate(aircraft, batch, i, SegmentKind.LEVEL, cm,
                             twist_deg=node.twist_deg[k], optimise=False)
         wf = np.where(mid.state.converged, mid.wf, wf)
     dt = dx / gs
