@@ -6,6 +6,13 @@ the slots a scenario has nothing to fly in, then advances every scenario by
 one node, all scenarios of one integrator kind (climb, acceleration at a
 vertical speed or at a dV/dt, level) in one call of the segment integrator.
 The top of climb is recorded when a scenario leaves the last climb slot.
+
+Given the ground distances of a route's waypoints (``marks``), the run
+records when each scenario passes each of them (:class:`Passages`: time,
+fuel, altitude and mass, interpolated linearly within the step that crosses
+the mark, as the integrators assume constant rates over a step), and level
+flight puts a node on every mark so that a wind resolved against each leg's
+course changes there.
 """
 
 from __future__ import annotations
@@ -54,6 +61,68 @@ def profile_slots(n_steps: int) -> list[Slot]:
     return slots
 
 
+PASSAGE_KEYS = ("t", "fuel", "h", "mass")
+"""The quantities a :class:`Passages` records at each mark."""
+
+
+@dataclass
+class Passages:
+    """When every scenario passes fixed ground distances (the waypoints).
+
+    ``values[key]`` has one row per scenario and one column per mark (NaN
+    until passed), for the keys :data:`PASSAGE_KEYS` (SI).
+    """
+
+    distance: FloatArray  # (n_marks,) increasing [m]
+    values: dict[str, FloatArray]
+    next: IntArray  # per scenario: the first mark not yet passed
+
+    @classmethod
+    def start(cls, distance: FloatArray, batch: Batch) -> Passages:
+        n, m = batch.size, distance.size
+        out = cls(distance=np.asarray(distance, dtype=float),
+                  values={k: np.full((n, m), np.nan) for k in PASSAGE_KEYS},
+                  next=np.zeros(n, dtype=np.intp))
+        idx = np.arange(n)
+        state = out.snapshot(batch, idx)
+        out.update(batch, idx, state)
+        return out
+
+    @staticmethod
+    def snapshot(batch: Batch, idx: IntArray) -> dict[str, FloatArray]:
+        """The state of ``idx`` before a step (``x`` and the recorded keys)."""
+        return {"x": batch.x[idx].copy(), **{k: getattr(batch, k)[idx].copy()
+                                            for k in PASSAGE_KEYS}}
+
+    def after(self, x: FloatArray) -> FloatArray:
+        """The first mark beyond each ground distance ``x`` [m] (inf past the last)."""
+        k = np.searchsorted(self.distance, x + 1e-6, side="right")
+        padded = np.append(self.distance, np.inf)
+        return padded[k]
+
+    def update(self, batch: Batch, idx: IntArray, before: dict[str, FloatArray]) -> None:
+        """Record the marks the scenarios ``idx`` passed in the step from ``before``."""
+        m = self.distance.size
+        x0, x1 = before["x"], batch.x[idx]
+        nxt = self.next[idx]
+        pending = nxt < m
+        if not np.any(pending & (x1 >= self.distance[np.minimum(nxt, m - 1)] - 1e-6)):
+            return
+        for j in range(int(nxt.min()), m):
+            crossed = (self.next[idx] == j) & (x1 >= self.distance[j] - 1e-6)
+            if not np.any(crossed):
+                continue
+            k = np.flatnonzero(crossed)
+            span = x1[k] - x0[k]
+            frac = np.where(span > 0.0, (self.distance[j] - x0[k]) / np.where(span > 0.0, span,
+                                                                                1.0), 1.0)
+            frac = np.clip(frac, 0.0, 1.0)
+            for key in PASSAGE_KEYS:
+                start, end = before[key][k], getattr(batch, key)[idx[k]]
+                self.values[key][idx[k], j] = start + frac * (end - start)
+            self.next[idx[k]] += 1
+
+
 @dataclass
 class ProfileRun:
     aircraft: Aircraft
@@ -62,6 +131,8 @@ class ProfileRun:
     steps: Steps
     recorder: Recorder
     evaluate: Evaluator = evaluate_node
+    marks: FloatArray | None = None
+    passages: Passages | None = field(init=False)
     slots: list[Slot] = field(init=False)
     slot_of: IntArray = field(init=False)
     last_slot: IntArray = field(init=False)
@@ -77,6 +148,8 @@ class ProfileRun:
         self.toc = {k: np.full(n, np.nan) for k in ("t", "x", "fuel", "h")}
         self.cruise_end = np.full(n, np.nan)
         self.crossover = atm.crossover_altitude(self.p["cas2_kt"] * KT, self.p["mach"])
+        self.passages = (None if self.marks is None
+                         else Passages.start(np.asarray(self.marks, dtype=float), self.batch))
 
     # ---------------------------------------------------------- slot logic
     def _targets(self, s: Slot, idx: IntArray) -> dict[str, FloatArray]:
@@ -99,7 +172,8 @@ class ProfileRun:
         end = self.cruise_end[idx]
         if s.step >= 0:
             end = np.minimum(end, p["step_climbs"][idx, s.step, 0] * 1000.0)
-        return {"speed": p["mach"][idx], "end": end}
+        stop = end if self.passages is None else np.minimum(end, self.passages.after(b.x[idx]))
+        return {"speed": p["mach"][idx], "end": end, "stop": stop}
 
     def _extent_done(self, s: Slot, idx: IntArray, t: dict[str, FloatArray]) -> Any:
         b = self.batch
@@ -180,6 +254,7 @@ class ProfileRun:
         common = {"steps": self.steps, "recorder": self.recorder, "label": labels,
                   "evaluate": self.evaluate}
         ac, b = self.aircraft, self.batch
+        before = None if self.passages is None else Passages.snapshot(b, idx)
         if key == SegmentKind.CLIMB.value:
             finished = climb_step(ac, b, idx, on_mach=t["on_mach"], speed=t["speed"],
                                   end=t["end"], **common)
@@ -190,7 +265,11 @@ class ProfileRun:
             finished = accel_step(ac, b, idx, target_cas=t["target"], vs=None, dvdt=t["dvdt"],
                                   **common)
         else:
-            finished = level_step(ac, b, idx, mach=t["speed"], end=t["end"], **common)
+            # a node on every mark; the segment ends at its own end
+            finished = level_step(ac, b, idx, mach=t["speed"], end=t["stop"], **common)
+            finished &= ~(b.x[idx] < t["end"] - 1e-6)
+        if before is not None:
+            self.passages.update(b, idx, before)
         self._advance(idx[finished & (b.status[idx] == Status.RUNNING.value)])
 
     def run(self) -> None:

@@ -24,12 +24,21 @@ with status ``ceiling``.
 :func:`fly_batch` advances every scenario in lockstep as arrays, one node of
 every scenario per pass, each scenario in its own segment; :func:`fly` is the
 same code on a batch of one.
+
+Along a :class:`perfbox.route.Route` the cruise ends at the route's last
+waypoint, a wind model is resolved against the track's course at every node,
+the summary adds the TOC position (``toc_lat_deg``, ``toc_lon_deg``) and the
+result the time, fuel and cost at every waypoint. The cost of a flight is
+C = FB + CI · FT (fuel burned [kg], cost index [kg/min], flight time [min]).
+
+The node model is the trim (:func:`perfbox.nodes.evaluate_node`) or, when an
+:class:`perfbox.apdb.APDB` is flown instead of an aircraft, the database's
+interpolated data.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
@@ -39,13 +48,28 @@ import pandas as pd
 
 from perfbox import strategy as strat
 from perfbox.errors import EnvelopeError
+from perfbox.flight_inputs import (
+    PROFILE_FIELDS,
+    SCENARIO_DEFAULTS,
+    FlightProfile,
+    Limits,
+    envelope_errors,
+    flag_rows,
+    profile_arrays,
+    scenario_arrays,
+)
 from perfbox.lockstep import ProfileRun
-from perfbox.nodes import Batch, Status
+from perfbox.nodes import Batch, Evaluator, Status, evaluate_node
 from perfbox.segments import Integrator, Recorder, Steps
-from perfbox.units import FPM, FT, KT, NMI
+from perfbox.units import FPM, FT, KT, MINUTE, NMI
+from perfbox.wind import Wind, WindModel
 
 if TYPE_CHECKING:
     from perfbox.aircraft import Aircraft
+    from perfbox.route import Route
+
+__all__ = ["SUMMARY_COLUMNS", "ROUTE_COLUMNS", "WAYPOINT_COLUMNS", "FlightProfile", "Wind",
+           "FlightResult", "fly", "fly_batch"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -53,244 +77,50 @@ IntArray = npt.NDArray[np.intp]
 SUMMARY_COLUMNS = (
     "climb_time_s", "climb_distance_km", "climb_fuel_kg", "cruise_time_s", "cruise_distance_km",
     "cruise_fuel_kg", "time_s", "distance_km", "fuel_kg", "crossover_alt_ft", "toc_alt_ft",
-    "toc_distance_km", "final_mass_kg", "status", "error",
+    "toc_distance_km", "final_mass_kg", "cost_index_kg_min", "cost_kg", "status", "error",
 )
 """Columns of a flight summary."""
-
-
-@dataclass(frozen=True)
-class Wind:
-    """Along-track and cross wind as functions of pressure altitude.
-
-    Parameters
-    ----------
-    tail_kt : float
-        Tailwind at zero altitude [kt] (negative: headwind).
-    gradient_kt_per_ft : float
-        Change of the tailwind per foot of altitude [kt/ft]:
-        W(h) = tail_kt + gradient_kt_per_ft · h_ft.
-    cross_kt : float
-        Crosswind [kt], constant.
-    """
-
-    tail_kt: float = 0.0
-    gradient_kt_per_ft: float = 0.0
-    cross_kt: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise EnvelopeError(f"wind {f.name} must be finite, got {value}")
-        if abs(self.cross_kt) > 150.0:
-            raise EnvelopeError(f"wind cross_kt = {self.cross_kt} is outside [-150, 150] kt")
-
-
-@dataclass(frozen=True)
-class FlightProfile:
-    """The standard climb–cruise profile (see the module docstring).
-
-    Parameters
-    ----------
-    start_alt_ft, accel_alt_ft, cruise_alt_ft : float
-        Start of the climb, acceleration altitude and cruise level [ft].
-    cas1_kt, cas2_kt : float
-        Climb CAS below and above the acceleration altitude [kt].
-    mach : float
-        Climb Mach above the crossover and cruise Mach.
-    accel_vs_fpm : float
-        Vertical speed held while accelerating [ft/min].
-    accel_dvdt_kt_per_s : float or None
-        If given, accelerate at this true-airspeed rate instead [kt/s].
-    cruise_distance_km : float
-        Ground distance of the cruise [km].
-    total_distance_km : float or None
-        If given, the cruise ends where the ground distance from the origin
-        reaches it (``cruise_distance_km`` is then ignored).
-    step_climbs : sequence of (float, float)
-        (ground distance from the origin [km], new cruise level [ft]).
-    """
-
-    start_alt_ft: float = 5000.0
-    cas1_kt: float = 250.0
-    accel_alt_ft: float = 10000.0
-    cas2_kt: float = 290.0
-    mach: float = 0.77
-    cruise_alt_ft: float = 35000.0
-    accel_vs_fpm: float = 1000.0
-    accel_dvdt_kt_per_s: float | None = None
-    cruise_distance_km: float = 0.0
-    total_distance_km: float | None = None
-    step_climbs: tuple[tuple[float, float], ...] = ()
-
-    def __post_init__(self) -> None:
-        steps = tuple((float(d), float(a)) for d, a in self.step_climbs)
-        object.__setattr__(self, "step_climbs", steps)
-        message = _profile_errors(_profile_arrays([self]))[0]
-        if message:
-            raise EnvelopeError(message)
+ROUTE_COLUMNS = ("toc_lat_deg", "toc_lon_deg")
+"""Summary columns added when a route is flown."""
+WAYPOINT_COLUMNS = ("ident", "lat_deg", "lon_deg", "distance_km", "t_s", "fuel_kg", "mass_kg",
+                    "altitude_ft", "cost_kg")
+"""Columns of a flight's waypoint table."""
 
 
 @dataclass
 class FlightResult:
-    """One flight: its time history and summary."""
+    """One flight: its time history and summary (and waypoint table along a route)."""
 
     history: pd.DataFrame
     summary: pd.Series
     profile: FlightProfile
+    waypoints: pd.DataFrame | None = None
 
     @property
     def ok(self) -> bool:
         return bool(self.summary["status"] == Status.OK.value)
 
 
-# ------------------------------------------------------------- validation
-PROFILE_FIELDS = tuple(f.name for f in fields(FlightProfile))
+@dataclass(frozen=True)
+class _Model:
+    """What a flight is computed with: the trim model of an aircraft, or a database."""
+
+    aircraft: Aircraft | None
+    evaluate: Evaluator
+    limits: Limits
+    has_winglet: bool
 
 
-def _profile_arrays(profiles: Sequence[FlightProfile] | pd.DataFrame) -> dict[str, Any]:
-    if isinstance(profiles, pd.DataFrame):
-        frame = profiles
-        n = len(frame)
-        defaults = FlightProfile.__dataclass_fields__
+def _model(source: Any) -> _Model:
+    if isinstance(source, str):
+        from perfbox.aircraft import load_aircraft
 
-        def column(name: str) -> Any:
-            if name in frame:
-                return list(frame[name]) if name == "step_climbs" else frame[name].to_numpy()
-            if name == "step_climbs":
-                return [()] * n
-            default = defaults[name].default
-            return np.full(n, default, dtype=object if default is None else float)
-
-        data = {name: column(name) for name in PROFILE_FIELDS}
-    else:
-        data = {name: [getattr(p, name) for p in profiles] for name in PROFILE_FIELDS}
-    out: dict[str, Any] = {}
-    for name in PROFILE_FIELDS:
-        if name == "step_climbs":
-            continue
-        raw = pd.Series(np.asarray(data[name], dtype=object))
-        out[name] = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
-        out[name + "_given"] = raw.notna().to_numpy()
-    steps = [tuple(s) if isinstance(s, (tuple, list)) else () for s in data["step_climbs"]]
-    width = max((len(s) for s in steps), default=0)
-    table = np.full((len(steps), width, 2), np.nan)
-    for r, s in enumerate(steps):
-        for c, (d, a) in enumerate(s):
-            table[r, c] = (d, a)
-    out["step_climbs"] = table
-    return out
-
-
-def _check(messages: npt.NDArray[np.object_], bad: npt.NDArray[np.bool_], text: Any) -> None:
-    fill = bad & (messages == "")
-    if np.any(fill):
-        texts = np.broadcast_to(np.asarray(text, dtype=object), messages.shape)
-        messages[fill] = texts[fill]
-
-
-def _fmt(name: str, values: FloatArray, rule: str) -> npt.NDArray[np.object_]:
-    return np.array([f"{name} = {v:.6g} {rule}" for v in values], dtype=object)
-
-
-def _profile_errors(p: dict[str, Any]) -> npt.NDArray[np.object_]:
-    """Messages of the profile rows that are impossible in themselves ('' if fine)."""
-    n = p["mach"].size
-    msg = np.full(n, "", dtype=object)
-    required = ("start_alt_ft", "cas1_kt", "accel_alt_ft", "cas2_kt", "mach", "cruise_alt_ft",
-                "accel_vs_fpm", "cruise_distance_km")
-    for name in required:
-        _check(msg, ~np.isfinite(p[name]), f"{name} must be a finite number")
-    for name in ("cas1_kt", "cas2_kt", "mach"):
-        _check(msg, p[name] <= 0.0, _fmt(name, p[name], "must be positive"))
-    _check(msg, p["start_alt_ft"] < 0.0,
-           _fmt("start_alt_ft", p["start_alt_ft"], "must not be negative"))
-    _check(msg, p["accel_alt_ft"] < p["start_alt_ft"],
-           _fmt("accel_alt_ft", p["accel_alt_ft"], "is below start_alt_ft"))
-    _check(msg, p["cruise_alt_ft"] < p["accel_alt_ft"],
-           _fmt("cruise_alt_ft", p["cruise_alt_ft"], "is below the acceleration altitude "
-                "accel_alt_ft"))
-    _check(msg, p["cas2_kt"] < p["cas1_kt"],
-           _fmt("cas2_kt", p["cas2_kt"], "is below cas1_kt (no deceleration in a climb)"))
-    _check(msg, p["accel_vs_fpm"] < 0.0,
-           _fmt("accel_vs_fpm", p["accel_vs_fpm"], "must not be negative"))
-    dvdt = p["accel_dvdt_kt_per_s"]
-    _check(msg, p["accel_dvdt_kt_per_s_given"] & ~(dvdt > 0.0),
-           _fmt("accel_dvdt_kt_per_s", dvdt, "must be positive"))
-    _check(msg, p["cruise_distance_km"] < 0.0,
-           _fmt("cruise_distance_km", p["cruise_distance_km"], "must not be negative"))
-    total = p["total_distance_km"]
-    _check(msg, p["total_distance_km_given"] & ~(total > 0.0),
-           _fmt("total_distance_km", total, "must be positive"))
-    steps = p["step_climbs"]
-    if steps.shape[1]:
-        d, a = steps[..., 0], steps[..., 1]
-        prev_a = np.concatenate((p["cruise_alt_ft"][:, None], a[:, :-1]), axis=1)
-        prev_d = np.concatenate((np.zeros((n, 1)), d[:, :-1]), axis=1)
-        given = np.isfinite(d)
-        bad = np.any(given & ((a <= prev_a) | (d <= prev_d)), axis=1)
-        _check(msg, bad, "step_climbs must climb to ever higher levels at increasing distances")
-    return msg
-
-
-def _aircraft_errors(aircraft: Aircraft, p: dict[str, Any], s: dict[str, FloatArray]
-                     ) -> npt.NDArray[np.object_]:
-    """Messages of the rows outside the aircraft's envelope ('' if fine)."""
-    af = aircraft.airframe
-    msg = _profile_errors(p)
-    for name in ("cas1_kt", "cas2_kt"):
-        _check(msg, p[name] > af.vmo_kt, _fmt(name, p[name], f"is above Vmo = {af.vmo_kt} kt"))
-    _check(msg, p["mach"] > af.mmo, _fmt("mach", p["mach"], f"is above Mmo = {af.mmo}"))
-    top_ft = aircraft.engine.altitude_range_m[1] / FT
-    for name in ("cruise_alt_ft", "start_alt_ft"):
-        _check(msg, p[name] > top_ft,
-               _fmt(name, p[name], f"is above the engine tables' top {top_ft:.0f} ft"))
-    if p["step_climbs"].shape[1]:
-        high = np.nanmax(np.where(np.isfinite(p["step_climbs"][..., 1]),
-                                  p["step_climbs"][..., 1], -np.inf), axis=1) > top_ft
-        _check(msg, high, f"a step_climbs level is above the engine tables' top {top_ft:.0f} ft")
-    _check(msg, ~((s["mass_kg"] >= af.mass_min_kg) & (s["mass_kg"] <= af.mass_max_kg)),
-           _fmt("mass_kg", s["mass_kg"], f"is outside [{af.mass_min_kg:.0f}, "
-                f"{af.mass_max_kg:.0f}] kg"))
-    _check(msg, ~((s["cg_pct_mac"] >= af.cg_min_pct_mac) & (s["cg_pct_mac"] <= af.cg_max_pct_mac)),
-           _fmt("cg_pct_mac", s["cg_pct_mac"], f"is outside [{af.cg_min_pct_mac:g}, "
-                f"{af.cg_max_pct_mac:g}] % MAC"))
-    lo, hi = aircraft.engine.isa_dev_range_K
-    _check(msg, ~((s["isa_dev_K"] >= lo) & (s["isa_dev_K"] <= hi)),
-           _fmt("isa_dev_K", s["isa_dev_K"], f"is outside the tables' [{lo:g}, {hi:g}] K"))
-    for name in ("wind_tail_kt", "wind_gradient_kt_per_ft", "wind_cross_kt"):
-        _check(msg, ~np.isfinite(s[name]), f"{name} must be a finite number")
-    _check(msg, ~(np.abs(s["wind_cross_kt"]) <= 150.0),
-           _fmt("wind_cross_kt", s["wind_cross_kt"], "is outside [-150, 150] kt"))
-    _check(msg, ~(s["cost_index_kg_min"] >= 0.0),
-           _fmt("cost_index_kg_min", s["cost_index_kg_min"], "must not be negative"))
-    return msg
-
-
-SCENARIO_DEFAULTS: dict[str, Any] = {
-    "mass_kg": np.nan,
-    "isa_dev_K": 0.0,
-    "cg_pct_mac": 25.0,
-    "strategy": strat.Strategy.FIXED.value,
-    "cost_index_kg_min": 0.0,
-    "wind_tail_kt": 0.0,
-    "wind_gradient_kt_per_ft": 0.0,
-    "wind_cross_kt": 0.0,
-}
-"""Scenario columns beside the profile fields, and their defaults."""
-
-
-def _scenario_arrays(frame: pd.DataFrame) -> dict[str, Any]:
-    n = len(frame)
-    out: dict[str, Any] = {}
-    for name, default in SCENARIO_DEFAULTS.items():
-        if name == "strategy":
-            out[name] = (frame[name].astype(str).to_numpy() if name in frame
-                         else np.full(n, default, dtype=object))
-            continue
-        values = frame[name] if name in frame else pd.Series(np.full(n, default))
-        out[name] = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
-    return out
+        source = load_aircraft(source)
+    if hasattr(source, "evaluate_node") and hasattr(source, "limits"):  # a database
+        return _Model(aircraft=None, evaluate=source.evaluate_node, limits=source.limits,
+                      has_winglet=False)
+    return _Model(aircraft=source, evaluate=evaluate_node, limits=Limits.of_aircraft(source),
+                  has_winglet=source.aero.winglet is not None)
 
 
 def _steps(integrator: str, climb_step_ft: float, accel_step_s: float,
@@ -309,19 +139,52 @@ def _steps(integrator: str, climb_step_ft: float, accel_step_s: float,
                  integrator=scheme, residual_roc=residual_roc_fpm * FPM)
 
 
-def _run(
-    aircraft: Aircraft,
-    frame: pd.DataFrame,
-    steps: Steps,
-    histories: bool,
-) -> tuple[pd.DataFrame, dict[Any, pd.DataFrame]]:
-    unknown = set(frame.columns) - set(PROFILE_FIELDS) - set(SCENARIO_DEFAULTS)
+WIND_COLUMNS = ("wind_tail_kt", "wind_gradient_kt_per_ft", "wind_cross_kt")
+
+
+def _prepare(frame: pd.DataFrame, route: Route | None, wind: WindModel | None
+             ) -> tuple[pd.DataFrame, WindModel | None]:
+    """Check the scenario columns; fold in the route, a linear wind and a CI in kg/h."""
+    allowed = {*PROFILE_FIELDS, *SCENARIO_DEFAULTS, "cost_index_kg_h"}
+    unknown = set(frame.columns) - allowed
     if unknown:
         raise EnvelopeError(f"unknown scenario columns {sorted(unknown)}; expected profile fields "
-                            f"{PROFILE_FIELDS} and {tuple(SCENARIO_DEFAULTS)}")
-    p = _profile_arrays(frame)
-    s = _scenario_arrays(frame)
-    msg = _aircraft_errors(aircraft, p, s)
+                            f"{PROFILE_FIELDS}, {tuple(SCENARIO_DEFAULTS)} or cost_index_kg_h")
+    frame = frame.copy()
+    if "cost_index_kg_h" in frame:
+        if "cost_index_kg_min" in frame:
+            raise EnvelopeError("give the cost index once: cost_index_kg_min or cost_index_kg_h")
+        ci_h = pd.to_numeric(frame.pop("cost_index_kg_h"), errors="coerce")
+        frame["cost_index_kg_min"] = ci_h / 60.0
+    if route is not None:
+        given = (pd.to_numeric(frame["total_distance_km"], errors="coerce").notna()
+                 if "total_distance_km" in frame else pd.Series(False, index=frame.index))
+        if given.any():
+            raise EnvelopeError("total_distance_km is set by the route (its length "
+                                f"{route.length_km:.3f} km); leave it out")
+        frame["total_distance_km"] = route.length_km
+    if wind is None:
+        return frame, None
+    if not isinstance(wind, WindModel):
+        raise EnvelopeError(f"wind must be a perfbox.wind model, got {type(wind).__name__}")
+    columns = [c for c in WIND_COLUMNS if c in frame]
+    if columns:
+        raise EnvelopeError(f"give the wind once: as the model or as the columns {columns}")
+    if isinstance(wind, Wind):  # linear: per-scenario columns, the fast path
+        frame["wind_tail_kt"] = wind.tail_kt
+        frame["wind_gradient_kt_per_ft"] = wind.gradient_kt_per_ft
+        frame["wind_cross_kt"] = wind.cross_kt
+        return frame, None
+    if wind.needs_course and route is None:
+        raise EnvelopeError("a wind given as a vector needs a route to resolve it against the "
+                            "track's course")
+    return frame, wind
+
+
+def _errors(model: _Model, frame: pd.DataFrame) -> tuple[dict, dict, Any, IntArray]:
+    p = profile_arrays(frame)
+    s = scenario_arrays(frame)
+    msg = envelope_errors(model.limits, p, s)
     try:
         codes = strat.strategy_codes(s["strategy"]) if len(frame) else np.zeros(0, np.intp)
     except ValueError:
@@ -331,12 +194,31 @@ def _run(
                 codes[r] = strat.strategy_codes(name)[0]
             except ValueError as exc:
                 msg[r] = msg[r] or str(exc)
-    if aircraft.aero.winglet is None:
-        _check(msg, codes != strat.FIXED_CODE,
-               "strategy needs an aircraft with a winglet model; only 'fixed' is possible")
+    if not model.has_winglet:
+        what = "an aircraft with a winglet model" if model.aircraft is not None else (
+            "the trim model, not a database")
+        flag_rows(msg, codes != strat.FIXED_CODE,
+                  f"strategy needs {what}; only 'fixed' is possible")
+    return p, s, msg, codes
+
+
+def _run(
+    model: _Model,
+    frame: pd.DataFrame,
+    steps: Steps,
+    *,
+    histories: bool,
+    route: Route | None = None,
+    wind: WindModel | None = None,
+) -> tuple[pd.DataFrame, dict[Any, pd.DataFrame], ProfileRun]:
+    p, s, msg, codes = _errors(model, frame)
     n = len(frame)
     start_alt = np.where(np.isfinite(p["start_alt_ft"]), p["start_alt_ft"], 0.0) * FT
     cas1 = np.where(np.isfinite(p["cas1_kt"]) & (p["cas1_kt"] > 0), p["cas1_kt"], 250.0) * KT
+    course = None
+    if route is not None and wind is not None and wind.needs_course:
+        def course(x: FloatArray) -> FloatArray:
+            return route.course_at(np.clip(x / 1000.0, 0.0, route.length_km))
     batch = Batch(
         isa_dev=np.nan_to_num(s["isa_dev_K"]), cg_pct_mac=np.nan_to_num(s["cg_pct_mac"], nan=25.0),
         wind_tail_kt=np.nan_to_num(s["wind_tail_kt"]),
@@ -344,27 +226,61 @@ def _run(
         wind_cross_kt=np.nan_to_num(s["wind_cross_kt"]),
         strategy=codes, cost_index_kg_min=np.nan_to_num(s["cost_index_kg_min"]),
         t=np.zeros(n), x=np.zeros(n), h=start_alt,
-        mass=np.nan_to_num(s["mass_kg"], nan=aircraft.airframe.mass_max_kg), cas=cas1,
+        mass=np.nan_to_num(s["mass_kg"], nan=model.limits.mass_max_kg), cas=cas1,
+        wind_model=wind, course_deg=course,
     )
     invalid = np.flatnonzero(msg != "")
     if invalid.size:
         batch.fail(invalid, Status.FAILED, msg[invalid])
-    run = ProfileRun(aircraft, batch, p, steps, Recorder(enabled=histories))
+    marks = None if route is None else route.waypoints["distance_km"].to_numpy() * 1000.0
+    run = ProfileRun(model.aircraft, batch, p, steps, Recorder(enabled=histories),
+                     evaluate=model.evaluate, marks=marks)
     run.run()
     summary = run.summary(frame.index)
-    return summary, (run.histories(frame.index) if histories else {})
+    summary.insert(summary.columns.get_loc("status"), "cost_kg",
+                   summary["fuel_kg"] + batch.cost_index_kg_min * summary["time_s"] / MINUTE)
+    summary.insert(summary.columns.get_loc("cost_kg"), "cost_index_kg_min",
+                   batch.cost_index_kg_min)
+    if route is not None:
+        toc = summary["toc_distance_km"].to_numpy()
+        lat, lon = np.full(n, np.nan), np.full(n, np.nan)
+        ok = np.isfinite(toc)
+        if np.any(ok):
+            lat[ok], lon[ok] = route.position_at(np.clip(toc[ok], 0.0, route.length_km))
+        at = summary.columns.get_loc("toc_distance_km") + 1
+        summary.insert(at, "toc_lon_deg", lon)
+        summary.insert(at, "toc_lat_deg", lat)
+    return summary, (run.histories(frame.index) if histories else {}), run
+
+
+def _waypoints(route: Route, run: ProfileRun, row: int) -> pd.DataFrame:
+    """The waypoint table of scenario ``row`` (NaN at waypoints it did not reach)."""
+    assert run.passages is not None
+    values = run.passages.values
+    wp = route.waypoints
+    t = values["t"][row]
+    fuel = values["fuel"][row]
+    ci = run.batch.cost_index_kg_min[row]
+    return pd.DataFrame({
+        "ident": wp["ident"].to_numpy(), "lat_deg": wp["lat_deg"].to_numpy(),
+        "lon_deg": wp["lon_deg"].to_numpy(), "distance_km": wp["distance_km"].to_numpy(),
+        "t_s": t, "fuel_kg": fuel, "mass_kg": values["mass"][row],
+        "altitude_ft": values["h"][row] / FT, "cost_kg": fuel + ci * t / MINUTE,
+    }, columns=list(WAYPOINT_COLUMNS))
 
 
 def fly(
-    aircraft: Aircraft | str,
+    aircraft: Aircraft | str | Any,
     profile: FlightProfile,
     *,
     mass_kg: float,
     isa_dev_K: float = 0.0,
     cg_pct_mac: float = 25.0,
-    wind: Wind | None = None,
+    wind: WindModel | None = None,
+    route: Route | None = None,
     strategy: str = "fixed",
-    cost_index_kg_min: float = 0.0,
+    cost_index_kg_min: float | None = None,
+    cost_index_kg_h: float | None = None,
     integrator: str = "euler",
     climb_step_ft: float = 1000.0,
     accel_step_s: float = 2.0,
@@ -375,8 +291,10 @@ def fly(
 
     Parameters
     ----------
-    aircraft : Aircraft or str
-        The aircraft or the name of a built-in one.
+    aircraft : Aircraft, str or APDB
+        The aircraft (or the name of a built-in one), whose trim model is
+        flown; or an :class:`perfbox.apdb.APDB`, whose interpolated data are
+        (the paper's Algorithms 1–3 on the database alone).
     profile : FlightProfile
         The flight.
     mass_kg : float
@@ -385,12 +303,17 @@ def fly(
         Temperature deviation from ISA [K].
     cg_pct_mac : float
         Centre of gravity [% MAC].
-    wind : Wind, optional
-        Wind; calm by default.
+    wind : WindModel, optional
+        Wind (:mod:`perfbox.wind`); calm by default. A wind vector needs a
+        route.
+    route : Route, optional
+        Fly the profile along this route: the cruise ends at its last
+        waypoint (``profile.total_distance_km`` must then be unset).
     strategy : {"fixed", "min_time", "max_distance", "min_fuel", "min_cost"}
         Winglet twist strategy.
-    cost_index_kg_min : float
-        Cost index of ``min_cost`` [kg/min].
+    cost_index_kg_min, cost_index_kg_h : float, optional
+        Cost index [kg/min] or [kg/h] (give at most one; 0 by default): the
+        cost is fuel + CI · time, and ``min_cost`` minimises it.
     integrator : {"euler", "midpoint"}
         Integration scheme.
     climb_step_ft, accel_step_s, cruise_step_nmi : float
@@ -401,37 +324,44 @@ def fly(
     Returns
     -------
     FlightResult
+        With ``waypoints`` (:data:`WAYPOINT_COLUMNS`) along a route.
 
     Raises
     ------
     EnvelopeError
-        For a profile or condition outside the aircraft's envelope, naming
+        For a profile or condition outside the model's envelope, naming
         the field.
     """
-    ac = _resolve(aircraft)
-    wind = wind or Wind()
+    model = _model(aircraft)
+    if cost_index_kg_min is not None and cost_index_kg_h is not None:
+        raise EnvelopeError("give the cost index once: cost_index_kg_min or cost_index_kg_h")
     row = {f.name: getattr(profile, f.name) for f in fields(profile)}
-    row["step_climbs"] = profile.step_climbs
-    row.update(mass_kg=mass_kg, isa_dev_K=isa_dev_K, cg_pct_mac=cg_pct_mac, strategy=strategy,
-               cost_index_kg_min=cost_index_kg_min, wind_tail_kt=wind.tail_kt,
-               wind_gradient_kt_per_ft=wind.gradient_kt_per_ft, wind_cross_kt=wind.cross_kt)
+    row.update(mass_kg=mass_kg, isa_dev_K=isa_dev_K, cg_pct_mac=cg_pct_mac, strategy=strategy)
+    if cost_index_kg_h is not None:
+        row["cost_index_kg_h"] = cost_index_kg_h
+    else:
+        row["cost_index_kg_min"] = 0.0 if cost_index_kg_min is None else cost_index_kg_min
     frame = pd.DataFrame([row])
     frame["step_climbs"] = pd.Series([profile.step_climbs], dtype=object)
     steps = _steps(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
-    p = _profile_arrays(frame)
-    s = _scenario_arrays(frame)
-    message = _aircraft_errors(ac, p, s)[0]
+    frame, wind_model = _prepare(frame, route, wind)
+    message = _errors(model, frame)[2][0]
     if message:
         raise EnvelopeError(message)
     strat.strategy_codes(strategy)
-    summary, histories = _run(ac, frame, steps, histories=True)
-    return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile)
+    summary, histories, run = _run(model, frame, steps, histories=True, route=route,
+                                   wind=wind_model)
+    waypoints = None if route is None else _waypoints(route, run, 0)
+    return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile,
+                        waypoints=waypoints)
 
 
 def fly_batch(
-    aircraft: Aircraft | str,
+    aircraft: Aircraft | str | Any,
     scenarios: pd.DataFrame,
     *,
+    wind: WindModel | None = None,
+    route: Route | None = None,
     integrator: str = "euler",
     climb_step_ft: float = 1000.0,
     accel_step_s: float = 2.0,
@@ -443,14 +373,18 @@ def fly_batch(
 
     Parameters
     ----------
-    aircraft : Aircraft or str
-        The aircraft or the name of a built-in one.
+    aircraft : Aircraft, str or APDB
+        As :func:`fly`.
     scenarios : DataFrame
         One row per scenario; columns are any :class:`FlightProfile` field
         and ``mass_kg`` (required), ``isa_dev_K``, ``cg_pct_mac``,
-        ``strategy``, ``cost_index_kg_min``, ``wind_tail_kt``,
-        ``wind_gradient_kt_per_ft``, ``wind_cross_kt``; missing columns take
-        their defaults.
+        ``strategy``, ``cost_index_kg_min`` (or ``cost_index_kg_h``),
+        ``wind_tail_kt``, ``wind_gradient_kt_per_ft``, ``wind_cross_kt``;
+        missing columns take their defaults.
+    wind : WindModel, optional
+        One wind for every scenario (instead of the wind columns).
+    route : Route, optional
+        One route for every scenario (see :func:`fly`).
     integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm
         As :func:`fly`.
     histories : bool
@@ -459,22 +393,17 @@ def fly_batch(
     Returns
     -------
     DataFrame or (DataFrame, dict)
-        The summaries (:data:`SUMMARY_COLUMNS`) indexed like ``scenarios``; a
-        scenario outside the envelope is ``failed`` with the reason in
-        ``error``, and the others are unaffected. With ``histories``, also
-        a dict from the scenario's index to its history.
+        The summaries (:data:`SUMMARY_COLUMNS`, and :data:`ROUTE_COLUMNS`
+        along a route) indexed like ``scenarios``; a scenario outside the
+        envelope is ``failed`` with the reason in ``error``, and the others
+        are unaffected. With ``histories``, also a dict from the scenario's
+        index to its history.
     """
-    ac = _resolve(aircraft)
+    model = _model(aircraft)
     if "mass_kg" not in scenarios:
         raise EnvelopeError("scenarios need a mass_kg column")
     steps = _steps(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
-    summary, hist = _run(ac, scenarios, steps, histories=histories)
+    frame, wind_model = _prepare(scenarios, route, wind)
+    summary, hist, _ = _run(model, frame, steps, histories=histories, route=route,
+                            wind=wind_model)
     return (summary, hist) if histories else summary
-
-
-def _resolve(aircraft: Aircraft | str) -> Aircraft:
-    if isinstance(aircraft, str):
-        from perfbox.aircraft import load_aircraft
-
-        return load_aircraft(aircraft)
-    return aircraft

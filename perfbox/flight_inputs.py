@@ -1,0 +1,262 @@
+"""The inputs of a flight: the standard profile, the scenario columns, and their checks.
+
+:class:`FlightProfile` is one profile; a scenario table (a DataFrame, one row
+per scenario) holds profile fields and :data:`SCENARIO_DEFAULTS`' columns.
+:func:`profile_arrays` and :func:`scenario_arrays` turn either into arrays,
+and :func:`profile_errors` / :func:`envelope_errors` give, per row, the reason
+it cannot be flown ('' if it can), naming the field, the value and the limit.
+The limits come from an aircraft or from a database (:class:`Limits`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from perfbox import strategy as strat
+from perfbox.errors import EnvelopeError
+from perfbox.units import FT
+
+if TYPE_CHECKING:
+    from perfbox.aircraft import Aircraft
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The envelope a flight model honours (checked before a flight starts).
+
+    Parameters
+    ----------
+    vmo_kt, mmo : float
+        Maximum operating CAS [kt] and Mach number.
+    mass_min_kg, mass_max_kg : float
+        Mass range [kg].
+    cg_min_pct_mac, cg_max_pct_mac : float
+        Centre-of-gravity range [% MAC].
+    altitude_max_ft : float
+        Highest pressure altitude of the model's data [ft].
+    isa_dev_range_K : (float, float)
+        Temperature-deviation range [K].
+    """
+
+    vmo_kt: float
+    mmo: float
+    mass_min_kg: float
+    mass_max_kg: float
+    cg_min_pct_mac: float
+    cg_max_pct_mac: float
+    altitude_max_ft: float
+    isa_dev_range_K: tuple[float, float]
+
+    @classmethod
+    def of_aircraft(cls, aircraft: Aircraft) -> Limits:
+        af = aircraft.airframe
+        return cls(vmo_kt=af.vmo_kt, mmo=af.mmo, mass_min_kg=af.mass_min_kg,
+                   mass_max_kg=af.mass_max_kg, cg_min_pct_mac=af.cg_min_pct_mac,
+                   cg_max_pct_mac=af.cg_max_pct_mac,
+                   altitude_max_ft=aircraft.engine.altitude_range_m[1] / FT,
+                   isa_dev_range_K=tuple(aircraft.engine.isa_dev_range_K))
+
+
+@dataclass(frozen=True)
+class FlightProfile:
+    """The standard climb–cruise profile (see the module docstring).
+
+    Parameters
+    ----------
+    start_alt_ft, accel_alt_ft, cruise_alt_ft : float
+        Start of the climb, acceleration altitude and cruise level [ft].
+    cas1_kt, cas2_kt : float
+        Climb CAS below and above the acceleration altitude [kt].
+    mach : float
+        Climb Mach above the crossover and cruise Mach.
+    accel_vs_fpm : float
+        Vertical speed held while accelerating [ft/min].
+    accel_dvdt_kt_per_s : float or None
+        If given, accelerate at this true-airspeed rate instead [kt/s].
+    cruise_distance_km : float
+        Ground distance of the cruise [km].
+    total_distance_km : float or None
+        If given, the cruise ends where the ground distance from the origin
+        reaches it (``cruise_distance_km`` is then ignored).
+    step_climbs : sequence of (float, float)
+        (ground distance from the origin [km], new cruise level [ft]).
+    """
+
+    start_alt_ft: float = 5000.0
+    cas1_kt: float = 250.0
+    accel_alt_ft: float = 10000.0
+    cas2_kt: float = 290.0
+    mach: float = 0.77
+    cruise_alt_ft: float = 35000.0
+    accel_vs_fpm: float = 1000.0
+    accel_dvdt_kt_per_s: float | None = None
+    cruise_distance_km: float = 0.0
+    total_distance_km: float | None = None
+    step_climbs: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        steps = tuple((float(d), float(a)) for d, a in self.step_climbs)
+        object.__setattr__(self, "step_climbs", steps)
+        message = profile_errors(profile_arrays([self]))[0]
+        if message:
+            raise EnvelopeError(message)
+
+
+# ------------------------------------------------------------- validation
+PROFILE_FIELDS = tuple(f.name for f in fields(FlightProfile))
+
+
+def profile_arrays(profiles: Sequence[FlightProfile] | pd.DataFrame) -> dict[str, Any]:
+    if isinstance(profiles, pd.DataFrame):
+        frame = profiles
+        n = len(frame)
+        defaults = FlightProfile.__dataclass_fields__
+
+        def column(name: str) -> Any:
+            if name in frame:
+                return list(frame[name]) if name == "step_climbs" else frame[name].to_numpy()
+            if name == "step_climbs":
+                return [()] * n
+            default = defaults[name].default
+            return np.full(n, default, dtype=object if default is None else float)
+
+        data = {name: column(name) for name in PROFILE_FIELDS}
+    else:
+        data = {name: [getattr(p, name) for p in profiles] for name in PROFILE_FIELDS}
+    out: dict[str, Any] = {}
+    for name in PROFILE_FIELDS:
+        if name == "step_climbs":
+            continue
+        raw = pd.Series(np.asarray(data[name], dtype=object))
+        out[name] = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+        out[name + "_given"] = raw.notna().to_numpy()
+    steps = [tuple(s) if isinstance(s, (tuple, list)) else () for s in data["step_climbs"]]
+    width = max((len(s) for s in steps), default=0)
+    table = np.full((len(steps), width, 2), np.nan)
+    for r, s in enumerate(steps):
+        for c, (d, a) in enumerate(s):
+            table[r, c] = (d, a)
+    out["step_climbs"] = table
+    return out
+
+
+def flag_rows(messages: npt.NDArray[np.object_], bad: npt.NDArray[np.bool_], text: Any) -> None:
+    fill = bad & (messages == "")
+    if np.any(fill):
+        texts = np.broadcast_to(np.asarray(text, dtype=object), messages.shape)
+        messages[fill] = texts[fill]
+
+
+def _fmt(name: str, values: FloatArray, rule: str) -> npt.NDArray[np.object_]:
+    return np.array([f"{name} = {v:.6g} {rule}" for v in values], dtype=object)
+
+
+def profile_errors(p: dict[str, Any]) -> npt.NDArray[np.object_]:
+    """Messages of the profile rows that are impossible in themselves ('' if fine)."""
+    n = p["mach"].size
+    msg = np.full(n, "", dtype=object)
+    required = ("start_alt_ft", "cas1_kt", "accel_alt_ft", "cas2_kt", "mach", "cruise_alt_ft",
+                "accel_vs_fpm", "cruise_distance_km")
+    for name in required:
+        flag_rows(msg, ~np.isfinite(p[name]), f"{name} must be a finite number")
+    for name in ("cas1_kt", "cas2_kt", "mach"):
+        flag_rows(msg, p[name] <= 0.0, _fmt(name, p[name], "must be positive"))
+    flag_rows(msg, p["start_alt_ft"] < 0.0,
+              _fmt("start_alt_ft", p["start_alt_ft"], "must not be negative"))
+    flag_rows(msg, p["accel_alt_ft"] < p["start_alt_ft"],
+              _fmt("accel_alt_ft", p["accel_alt_ft"], "is below start_alt_ft"))
+    flag_rows(msg, p["cruise_alt_ft"] < p["accel_alt_ft"],
+              _fmt("cruise_alt_ft", p["cruise_alt_ft"], "is below the acceleration altitude "
+                   "accel_alt_ft"))
+    flag_rows(msg, p["cas2_kt"] < p["cas1_kt"],
+              _fmt("cas2_kt", p["cas2_kt"], "is below cas1_kt (no deceleration in a climb)"))
+    flag_rows(msg, p["accel_vs_fpm"] < 0.0,
+              _fmt("accel_vs_fpm", p["accel_vs_fpm"], "must not be negative"))
+    dvdt = p["accel_dvdt_kt_per_s"]
+    flag_rows(msg, p["accel_dvdt_kt_per_s_given"] & ~(dvdt > 0.0),
+              _fmt("accel_dvdt_kt_per_s", dvdt, "must be positive"))
+    flag_rows(msg, p["cruise_distance_km"] < 0.0,
+              _fmt("cruise_distance_km", p["cruise_distance_km"], "must not be negative"))
+    total = p["total_distance_km"]
+    flag_rows(msg, p["total_distance_km_given"] & ~(total > 0.0),
+              _fmt("total_distance_km", total, "must be positive"))
+    steps = p["step_climbs"]
+    if steps.shape[1]:
+        d, a = steps[..., 0], steps[..., 1]
+        prev_a = np.concatenate((p["cruise_alt_ft"][:, None], a[:, :-1]), axis=1)
+        prev_d = np.concatenate((np.zeros((n, 1)), d[:, :-1]), axis=1)
+        given = np.isfinite(d)
+        bad = np.any(given & ((a <= prev_a) | (d <= prev_d)), axis=1)
+        flag_rows(msg, bad, "step_climbs must climb to ever higher levels at increasing distances")
+    return msg
+
+
+def envelope_errors(limits: Limits, p: dict[str, Any], s: dict[str, FloatArray]
+                    ) -> npt.NDArray[np.object_]:
+    """Messages of the rows outside an envelope ('' if fine)."""
+    af = limits
+    msg = profile_errors(p)
+    for name in ("cas1_kt", "cas2_kt"):
+        flag_rows(msg, p[name] > af.vmo_kt, _fmt(name, p[name], f"is above Vmo = {af.vmo_kt} kt"))
+    flag_rows(msg, p["mach"] > af.mmo, _fmt("mach", p["mach"], f"is above Mmo = {af.mmo}"))
+    top_ft = limits.altitude_max_ft
+    for name in ("cruise_alt_ft", "start_alt_ft"):
+        flag_rows(msg, p[name] > top_ft,
+                  _fmt(name, p[name], f"is above the data's top {top_ft:.0f} ft"))
+    if p["step_climbs"].shape[1]:
+        high = np.nanmax(np.where(np.isfinite(p["step_climbs"][..., 1]),
+                                  p["step_climbs"][..., 1], -np.inf), axis=1) > top_ft
+        flag_rows(msg, high, f"a step_climbs level is above the data's top {top_ft:.0f} ft")
+    flag_rows(msg, ~((s["mass_kg"] >= af.mass_min_kg) & (s["mass_kg"] <= af.mass_max_kg)),
+              _fmt("mass_kg", s["mass_kg"], f"is outside [{af.mass_min_kg:.0f}, "
+                   f"{af.mass_max_kg:.0f}] kg"))
+    cg = s["cg_pct_mac"]
+    flag_rows(msg, ~((cg >= af.cg_min_pct_mac) & (cg <= af.cg_max_pct_mac)),
+              _fmt("cg_pct_mac", s["cg_pct_mac"], f"is outside [{af.cg_min_pct_mac:g}, "
+                   f"{af.cg_max_pct_mac:g}] % MAC"))
+    lo, hi = limits.isa_dev_range_K
+    flag_rows(msg, ~((s["isa_dev_K"] >= lo) & (s["isa_dev_K"] <= hi)),
+              _fmt("isa_dev_K", s["isa_dev_K"], f"is outside the tables' [{lo:g}, {hi:g}] K"))
+    for name in ("wind_tail_kt", "wind_gradient_kt_per_ft", "wind_cross_kt"):
+        flag_rows(msg, ~np.isfinite(s[name]), f"{name} must be a finite number")
+    flag_rows(msg, ~(np.abs(s["wind_cross_kt"]) <= 150.0),
+              _fmt("wind_cross_kt", s["wind_cross_kt"], "is outside [-150, 150] kt"))
+    flag_rows(msg, ~(s["cost_index_kg_min"] >= 0.0),
+              _fmt("cost_index_kg_min", s["cost_index_kg_min"], "must not be negative"))
+    return msg
+
+
+SCENARIO_DEFAULTS: dict[str, Any] = {
+    "mass_kg": np.nan,
+    "isa_dev_K": 0.0,
+    "cg_pct_mac": 25.0,
+    "strategy": strat.Strategy.FIXED.value,
+    "cost_index_kg_min": 0.0,
+    "wind_tail_kt": 0.0,
+    "wind_gradient_kt_per_ft": 0.0,
+    "wind_cross_kt": 0.0,
+}
+"""Scenario columns beside the profile fields, and their defaults."""
+
+
+def scenario_arrays(frame: pd.DataFrame) -> dict[str, Any]:
+    n = len(frame)
+    out: dict[str, Any] = {}
+    for name, default in SCENARIO_DEFAULTS.items():
+        if name == "strategy":
+            out[name] = (frame[name].astype(str).to_numpy() if name in frame
+                         else np.full(n, default, dtype=object))
+            continue
+        values = frame[name] if name in frame else pd.Series(np.full(n, default))
+        out[name] = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
+    return out
+
+
