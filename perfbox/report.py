@@ -107,7 +107,7 @@ def compare(flown: pd.DataFrame, *, metrics: Sequence[Metric], reference: str) -
     if "cruise_fuel_kg_per_km" in columns:
         distance = frame["cruise_distance_km"]
         frame["cruise_fuel_kg_per_km"] = frame["cruise_fuel_kg"] / distance.where(distance > 0)
-    if "cost_kg" in columns:
+    if "cost_kg" in columns and "cost_kg" not in frame:
         index = frame["cost_index_kg_min"] if "cost_index_kg_min" in frame else 0.0
         frame["cost_kg"] = frame["fuel_kg"] + index * frame["time_s"] / MINUTE
     ok = frame["status"] == "ok"

@@ -48,6 +48,26 @@ def test_fly_writes_history_and_figure(tmp_path: Path, capsys) -> None:
     assert (tmp_path / "flight.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_fly_along_a_route_with_a_wind_file(tmp_path: Path, capsys) -> None:
+    from perfbox.resources import data_dir
+    from perfbox.route import builtin_route
+
+    wind = tmp_path / "wind.csv"
+    wind.write_text("# westerlies\naltitude_ft,direction_deg,speed_kt\n0,250,10\n40000,280,70\n")
+    route = data_dir("studies") / "routes" / "cyul_kdca.csv"
+    status = main(["fly", "--mass-kg", "30000", "--route", str(route), "--wind-file", str(wind),
+                   "--cost-index-kg-h", "600", "--no-plot", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert status == 0 and "toc_lat_deg" in out and "KDCA" in out
+    waypoints = pd.read_csv(tmp_path / "waypoints.csv")
+    assert list(waypoints["ident"]) == list(builtin_route("cyul_kdca").waypoints["ident"])
+    history = pd.read_csv(tmp_path / "history.csv")
+    assert waypoints["t_s"].iloc[-1] == pytest.approx(history["t_s"].iloc[-1], rel=1e-9)
+    # the cost index in kg/h is 10 kg/min
+    final = waypoints.iloc[-1]
+    assert final["cost_kg"] == pytest.approx(final["fuel_kg"] + 10.0 * final["t_s"] / 60.0)
+
+
 def test_winglet_fit_reports_and_draws(tmp_path: Path, capsys) -> None:
     assert main(["winglet", "fit", "crj700", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
