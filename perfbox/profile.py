@@ -210,8 +210,9 @@ def _run(
     histories: bool,
     route: Route | None = None,
     wind: WindModel | None = None,
+    checked: tuple[dict, dict, Any, IntArray] | None = None,
 ) -> tuple[pd.DataFrame, dict[Any, pd.DataFrame], ProfileRun]:
-    p, s, msg, codes = _errors(model, frame)
+    p, s, msg, codes = checked or _errors(model, frame)
     n = len(frame)
     start_alt = np.where(np.isfinite(p["start_alt_ft"]), p["start_alt_ft"], 0.0) * FT
     cas1 = np.where(np.isfinite(p["cas1_kt"]) & (p["cas1_kt"] > 0), p["cas1_kt"], 250.0) * KT
@@ -345,12 +346,11 @@ def fly(
     frame["step_climbs"] = pd.Series([profile.step_climbs], dtype=object)
     steps = _steps(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
     frame, wind_model = _prepare(frame, route, wind)
-    message = _errors(model, frame)[2][0]
-    if message:
-        raise EnvelopeError(message)
-    strat.strategy_codes(strategy)
+    checked = _errors(model, frame)
+    if checked[2][0]:
+        raise EnvelopeError(checked[2][0])
     summary, histories, run = _run(model, frame, steps, histories=True, route=route,
-                                   wind=wind_model)
+                                   wind=wind_model, checked=checked)
     waypoints = None if route is None else _waypoints(route, run, 0)
     return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile,
                         waypoints=waypoints)

@@ -1,0 +1,599 @@
+"""The Aero-Propulsive Database (APDB): trim results tabulated for fast flight prediction.
+
+The APDB replaces the trim at every integration node by lookups in three
+sub-databases, each a function of pressure altitude, speed, gross weight
+and ΔISA, built once from perfbox's trim at one CG and the reference winglet
+twist (the ``fixed`` strategy):
+
+``climb_cas``
+    climb at constant CAS (IAS taken equal to CAS) at the MCL rating, axes
+    ``altitude_ft, cas_kt, mass_kg, isa_dev_K``;
+``climb_mach``
+    climb at constant Mach at MCL, axes ``altitude_ft, mach, mass_kg, isa_dev_K``.
+    Both give the total thrust T [N], the excess thrust E [N] and the
+    specific fuel consumption SFC = W_f / T [kg/(N s)];
+``cruise``
+    steady level flight, axes ``altitude_ft, mach, mass_kg, isa_dev_K``: the
+    fuel flow W_f [kg/s], the required thrust [N], the thrust of the MCR
+    rating [N] and ``above_mcr`` (1 where level flight needs more than the
+    MCR rating, the trim's flag at the node).
+
+The **excess thrust** is the along-path force surplus of the trimmed MCL
+climb in still air, E = T cos(α + φ_T) − D. By equation (1) of
+:mod:`perfbox.balance` it equals m g sin γ (1 + (V/g) dV/dh) at that trim,
+and it is computed that way from the trim solution, so that the database is
+exactly consistent with the trim at its nodes.
+
+Every sub-database is interpolated multilinearly (:class:`perfbox.tables.Table`,
+one cell search for all outputs). Grid points without a trim (outside the
+Mach range of the aircraft's tables, or where the batched Newton iteration
+does not converge inside the aerodynamic tables) hold no value: they are NaN
+in the files and in :meth:`SubDatabase.lookup`, and a lookup whose cell
+touches one of them (with a non-zero weight) is NaN too. Because a
+:class:`~perfbox.tables.Table` holds finite values only, those cells are
+stored as 0 beside a ``valid`` table (1 where the cell was trimmed); the
+lookups apply the mask, so no filled value is ever returned.
+
+:meth:`APDB.evaluate_node` is the paper's Algorithms 1–3 on these lookups, a
+drop-in for :func:`perfbox.nodes.evaluate_node` (see its docstring for the
+approximations). :mod:`perfbox.apdb_io` writes and reads the database as
+tidy CSV files and a TOML manifest.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox import atmosphere as atm
+from perfbox import balance, nodes
+from perfbox.apdb_io import (
+    AXES,
+    CLIMB_CAS,
+    CLIMB_MACH,
+    CRUISE,
+    NAMES,
+    OUTPUTS,
+    APDBLimits,
+    SubDatabase,
+    TableReport,
+    load_apdb,
+)
+from perfbox.balance import Schedule, TrimState, Unknown
+from perfbox.errors import EnvelopeError
+from perfbox.solver import newton_batch
+from perfbox.strategy import TWIST_REF_DEG
+from perfbox.units import FT, G0, KT
+
+if TYPE_CHECKING:
+    from perfbox.aircraft import Aircraft
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.intp]
+
+CG_TOLERANCE = 1e-9
+"""CG [% MAC] and twist [deg] within which a node matches the database's."""
+
+FINE_ALTITUDE_FT = 20000.0
+"""Above this pressure altitude [ft] the default grid also has the midpoints of the
+engine map's altitude cells."""
+
+SIN_GAMMA_ITERATIONS = 4
+"""Fixed-point iterations on cos γ when a wind gradient couples γ into equation (1)."""
+
+
+# ------------------------------------------------------------------ the APDB
+@dataclass(frozen=True, eq=False)
+class APDB:
+    """An aero-propulsive database: three sub-databases and their envelope.
+
+    Build one with :func:`build_apdb`, read one with :func:`load_apdb`.
+
+    Parameters
+    ----------
+    aircraft : str
+        Name of the aircraft it was built from.
+    cg_pct_mac : float
+        CG of every trim [% MAC].
+    twist_deg : float
+        Winglet twist of every trim [deg] (the reference twist).
+    limits : APDBLimits
+    climb_cas, climb_mach, cruise : SubDatabase
+    build_time_s : float
+        Wall time of the trims and tabulation [s] (NaN if unknown).
+    provenance : tuple of str
+        Description lines written at the top of every file.
+    """
+
+    aircraft: str
+    cg_pct_mac: float
+    twist_deg: float
+    limits: APDBLimits
+    climb_cas: SubDatabase
+    climb_mach: SubDatabase
+    cruise: SubDatabase
+    build_time_s: float = math.nan
+    provenance: tuple[str, ...] = ()
+
+    @property
+    def databases(self) -> dict[str, SubDatabase]:
+        """The sub-databases by name."""
+        return {CLIMB_CAS: self.climb_cas, CLIMB_MACH: self.climb_mach, CRUISE: self.cruise}
+
+    def save(self, directory: str | Path) -> Path:
+        """Write the database to ``directory`` (see :func:`perfbox.apdb_io.save_apdb`)."""
+        from perfbox.apdb_io import save_apdb
+
+        return save_apdb(self, directory)
+
+    def report_text(self) -> str:
+        """A short human-readable description of the grids, the NaN cells and the limits."""
+        lines = [f"APDB of {self.aircraft!r} at CG {self.cg_pct_mac:g} % MAC, twist "
+                 f"{self.twist_deg:g} deg"]
+        if math.isfinite(self.build_time_s):
+            lines[0] += f"; built in {self.build_time_s:.2f} s"
+        for name, db in self.databases.items():
+            r = db.report
+            axes = ", ".join(f"{label} [{lo:g}, {hi:g}] ({n})" for (label, (lo, hi)), n in
+                             zip(db.bounds().items(), db.shape, strict=True))
+            text = (f"  {name}: {r.cells} points over {axes}; NaN {r.nan} "
+                    f"({r.untrimmed} outside the tables' Mach range, {r.not_converged} "
+                    "without a converged trim)")
+            if name == CRUISE:
+                text += f"; above MCR {r.above_mcr}"
+            lines.append(text)
+        lim = self.limits
+        lines.append(
+            f"  limits: altitude {lim.altitude_min_ft:g}-{lim.altitude_max_ft:g} ft, CAS "
+            f"{lim.cas_min_kt:g}-{lim.vmo_kt:g} kt, Mach {lim.mach_min:g}-{lim.mmo:g}, mass "
+            f"{lim.mass_min_kg:g}-{lim.mass_max_kg:g} kg, ISA{lim.isa_dev_range_K[0]:+g} to "
+            f"{lim.isa_dev_range_K[1]:+g} K, CG {lim.cg_min_pct_mac:g} % MAC")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------ lookups
+    def climb(self, altitude: Any, mass: Any, isa_dev: Any, *, cas: Any = None,
+              mach: Any = None, on_mach: Any = None) -> tuple[dict[str, FloatArray], BoolArray]:
+        """Thrust, excess thrust and SFC of an MCL climb, SI, flat arrays.
+
+        From the constant-CAS database at ``cas`` [m/s], the constant-Mach one
+        at ``mach``, or, with both and a boolean ``on_mach`` per point, each
+        point from its own. Returns the values (``thrust, excess_thrust,
+        fuel_flow, sfc``) and the mask where they are finite.
+        """
+        if on_mach is None:
+            if (cas is None) == (mach is None):
+                raise EnvelopeError("give exactly one of cas and mach, or both with on_mach")
+            if mach is None:
+                return self.climb_cas.lookup(altitude, cas, mass, isa_dev)
+            return self.climb_mach.lookup(altitude, mach, mass, isa_dev)
+        arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in
+                                       (altitude, cas, mach, mass, isa_dev)))
+        h, v, m, w, d = (np.ravel(a) for a in arrays)
+        flag = np.broadcast_to(np.asarray(on_mach, dtype=bool), np.shape(arrays[0])).ravel()
+        if flag.all():
+            return self.climb_mach.lookup(h, m, w, d)
+        if not flag.any():
+            return self.climb_cas.lookup(h, v, w, d)
+        out: dict[str, FloatArray] = {}
+        ok = np.zeros(h.size, dtype=bool)
+        for db, sel, speed in ((self.climb_mach, flag, m), (self.climb_cas, ~flag, v)):
+            part, good = db.lookup(h[sel], speed[sel], w[sel], d[sel])
+            for key, value in part.items():
+                out.setdefault(key, np.full(h.size, np.nan))[sel] = value
+            ok[sel] = good
+        return out, ok
+
+    def level(self, altitude: Any, mach: Any, mass: Any, isa_dev: Any
+              ) -> tuple[dict[str, FloatArray], BoolArray]:
+        """Fuel flow, required and MCR thrust, above-MCR flag of level flight (SI, flat)."""
+        return self.cruise.lookup(altitude, mach, mass, isa_dev)
+
+    # ---------------------------------------------------------- evaluator
+    def evaluate_node(
+        self,
+        aircraft: Aircraft | None,
+        batch: nodes.Batch,
+        idx: IntArray,
+        kind: nodes.SegmentKind,
+        c: dict[str, FloatArray],
+        *,
+        schedule: Schedule | BoolArray = Schedule.NONE,
+        vs: FloatArray | None = None,
+        dvdt: FloatArray | None = None,
+        twist_deg: FloatArray | None = None,
+        optimise: bool = True,
+    ) -> nodes.Node:
+        """The node of :func:`perfbox.nodes.evaluate_node` from the database (Algorithms 1–3).
+
+        Same signature and result; ``aircraft`` is not used (may be None),
+        ``optimise`` neither: every node flies the database's twist.
+
+        - **climb** (unknown γ): E, T and SFC from the constant-CAS database
+          (``schedule`` CAS or NONE) or the constant-Mach one (MACH, or per
+          point where a boolean ``schedule`` is True); sin γ from
+          E = m g sin γ (1 + (V/g) dV/dh + (V/g)(dW/dh) cos γ), the speed
+          factor of the point's schedule (0 for NONE) and its wind gradient,
+          by fixed-point iteration on cos γ; W_f = SFC · T.
+        - **acceleration** holding a pressure-altitude rate ``vs`` (unknown
+          dV/dt): sin γ = vs / (V T_std/T), dV/dt = E/m − g sin γ (1 + (V/g)(dW/dh) cos γ);
+          with ``dvdt`` (unknown γ): sin γ from E/m − dV/dt = g sin γ (1 + ...).
+          E, T and SFC come from the constant-CAS database at the current CAS:
+          the excess thrust is taken at the climb trim of the same speed
+          (whose γ, hence lift and induced drag, differ from the
+          acceleration's), which is the database's approximation.
+        - **level** (unknown thrust): W_f and T from the cruise database;
+          ``n1_limit`` where the required thrust exceeds the MCR thrust (both
+          interpolated: the trim's criterion N1 > N1_MCR, whose boundary this
+          finds far more closely than the interpolated 0/1 ``above_mcr``
+          flag would).
+
+        A point outside the database (beyond a grid, in a cell touching a
+        point without a trim, at another CG or twist, or with |sin γ| > 1)
+        comes back with ``converged`` False and NaN rates; nothing is raised.
+        The state's α, δ_stab and N1 are NaN (not in the database), its
+        residuals and iterations zero, ``in_tables`` the points inside the
+        database.
+        """
+        n = idx.size
+        h, isa, tas, mass = c["altitude"], c["isa_dev"], c["tas"], c["mass"]
+        wf = balance.wind_factor(c, nodes.wind_at(batch, idx, h)[2])
+        same = np.abs(np.asarray(c["cg_pct_mac"], dtype=float) - self.cg_pct_mac) <= CG_TOLERANCE
+        if twist_deg is not None:
+            same &= np.abs(np.asarray(twist_deg, dtype=float) - self.twist_deg) <= CG_TOLERANCE
+        zeros = np.zeros(n)
+        sf = zeros
+        n1_limit = np.zeros(n, dtype=bool)
+        gamma = zeros
+        rate = zeros
+        if kind is nodes.SegmentKind.LEVEL:
+            unknown = Unknown.THRUST
+            values, inside = self.level(h, c["mach"], mass, isa)
+            thrust, fuel_flow = values["thrust"], values["fuel_flow"]
+            n1_limit = inside & (thrust > values["mcr_thrust"] * (1.0 + 1e-9))
+        else:
+            if kind is nodes.SegmentKind.CLIMB:
+                on_mach = _on_mach(schedule, n)
+                values, inside = self.climb(h, mass, isa, cas=c["cas"], mach=c["mach"],
+                                            on_mach=on_mach)
+                sf = _speed_factor(schedule, on_mach, c)
+            else:
+                values, inside = self.climb_cas.lookup(h, c["cas"], mass, isa)
+            thrust = values["thrust"]
+            fuel_flow = values["sfc"] * thrust
+            excess = values["excess_thrust"]
+            weight = mass * G0
+            if kind is nodes.SegmentKind.CLIMB:
+                unknown = Unknown.GAMMA
+                gamma = _solve_gamma(excess / weight, 1.0 + sf, wf)
+            elif vs is not None:
+                unknown = Unknown.DVDT
+                ratio = atm.rate_ratio_unchecked(h, isa)
+                gamma = np.arcsin(np.clip(vs / (ratio * tas), -1.0, 1.0))
+                rate = excess / mass - G0 * np.sin(gamma) * (1.0 + wf * np.cos(gamma))
+            else:
+                unknown = Unknown.GAMMA
+                if dvdt is None:
+                    raise EnvelopeError("an acceleration node needs vs or dvdt")
+                rate = np.broadcast_to(np.asarray(dvdt, dtype=float), (n,)).astype(float)
+                gamma = _solve_gamma((excess / mass - rate) / G0, np.ones(n), wf)
+        converged = (inside & same & np.isfinite(thrust) & np.isfinite(fuel_flow)
+                     & np.isfinite(gamma) & np.isfinite(rate))
+        nan = np.full(n, np.nan)
+        state = TrimState(
+            altitude=h, isa_dev=isa, tas=tas, mach=c["mach"], mass=mass,
+            cg_pct_mac=np.asarray(c["cg_pct_mac"], dtype=float), twist_deg=None,
+            unknown=unknown, thrust=np.asarray(thrust, dtype=float), gamma=gamma, dvdt=rate,
+            speed_factor=sf, wind_factor=wf, n1_pct=nan, alpha=nan.copy(), dstab=nan.copy(),
+            fuel_flow=np.asarray(fuel_flow, dtype=float), residual=np.zeros((3, n)),
+            converged=converged, iterations=np.zeros(n, dtype=int), in_tables=inside & same,
+        )
+        ratio = atm.rate_ratio_unchecked(h, isa)
+        return nodes.Node(
+            idx=idx, state=state, cas=c["cas"], roc_p=state.roc * ratio,
+            gs=nodes.ground_speed(batch, idx, state),
+            twist_deg=np.full(n, self.twist_deg), n1_limit=n1_limit & converged,
+        )
+
+
+def _on_mach(schedule: Schedule | BoolArray, n: int) -> BoolArray:
+    """Per point whether a climb holds the Mach number (NONE: the CAS database)."""
+    if isinstance(schedule, Schedule):
+        return np.full(n, schedule is Schedule.MACH)
+    return np.broadcast_to(np.asarray(schedule, dtype=bool), (n,))
+
+
+def _speed_factor(schedule: Schedule | BoolArray, on_mach: BoolArray,
+                  c: dict[str, FloatArray]) -> FloatArray:
+    """(V/g) dV/dh of the schedule (0 for Schedule.NONE), as the trim's nodes use it."""
+    if isinstance(schedule, Schedule):
+        return balance.schedule_factor(schedule, c)
+    if on_mach.all():
+        return balance.schedule_factor(Schedule.MACH, c)
+    if not on_mach.any():
+        return balance.schedule_factor(Schedule.CAS, c)
+    return np.where(on_mach, balance.schedule_factor(Schedule.MACH, c),
+                    balance.schedule_factor(Schedule.CAS, c))
+
+
+def _solve_gamma(ratio: FloatArray, k: FloatArray, wf: FloatArray) -> FloatArray:
+    """γ from ``ratio`` = sin γ (k + wf cos γ) [rad]; NaN where |sin γ| > 1.
+
+    Without a wind gradient (wf = 0) sin γ = ratio / k exactly; otherwise a
+    fixed-point iteration on cos γ from the still-air value (the map
+    contracts by about sin²γ · wf, so a few iterations are exact to rounding).
+    """
+    with np.errstate(invalid="ignore"):
+        sin_g = ratio / k
+        if np.any(wf != 0.0):
+            for _ in range(SIN_GAMMA_ITERATIONS):
+                cos_g = np.sqrt(np.maximum(1.0 - sin_g**2, 0.0))
+                sin_g = ratio / (k + wf * cos_g)
+        return np.where(np.abs(sin_g) <= 1.0, np.arcsin(np.clip(sin_g, -1.0, 1.0)), np.nan)
+
+
+# ------------------------------------------------------------------ build
+def default_grids(aircraft: Aircraft) -> dict[str, FloatArray]:
+    """The default grids of :func:`build_apdb` for an aircraft.
+
+    The nodes follow those of the aircraft's own tables, so that the kinks
+    of their piecewise-linear interpolants fall on APDB nodes rather than
+    inside APDB cells:
+
+    - altitudes at the engine map's altitude nodes from 0 ft to the top of
+      the tables, with the midpoints of its cells above
+      :data:`FINE_ALTITUDE_FT` (where the cruise and the upper climb are
+      flown and the drag is most convex in altitude), plus the tropopause;
+    - CAS 200–340 kt by 10 kt;
+    - Mach (climb and cruise) at every Mach node of the aerodynamic and
+      engine tables from 0.40 to the airframe's Mmo, both included;
+    - the airframe's mass range in equal steps of at most 2 t;
+    - the engine tables' ΔISA range by 5 K.
+    """
+    engine = aircraft.engine
+    alt_ft = np.round(engine.tables["thrust"].grid("altitude") / FT, 6)
+    alt_ft = alt_ft[alt_ft >= 0.0]
+    mid = 0.5 * (alt_ft[1:] + alt_ft[:-1])
+    alt_ft = np.union1d(alt_ft, mid[mid > FINE_ALTITUDE_FT])
+    trop_ft = atm.H_TROP / FT
+    if alt_ft[0] < trop_ft < alt_ft[-1] and not np.any(np.abs(alt_ft - trop_ft) < 1.0):
+        alt_ft = np.union1d(alt_ft, [trop_ft])
+    isa_lo, isa_hi = engine.isa_dev_range_K
+    isa = np.arange(isa_lo, isa_hi + 1e-9, 5.0)
+    if isa_hi - isa[-1] > 1e-9:
+        isa = np.append(isa, isa_hi)
+    af = aircraft.airframe
+    n_mass = int(math.ceil((af.mass_max_kg - af.mass_min_kg) / 2000.0 - 1e-9)) + 1
+    tables = [*engine.tables.values(), *aircraft.aero.tables.values()]
+    nodes_m = np.round(np.concatenate([t.grid("mach") for t in tables if "mach" in t.axes]), 9)
+    lo, hi = 0.40, min(af.mmo, _mach_range(aircraft)[1])
+    mach = np.union1d(nodes_m[(nodes_m > lo + 1e-9) & (nodes_m < hi - 1e-9)], [lo, hi])
+    return {
+        "altitude_ft": alt_ft,
+        "cas_kt": np.arange(200.0, 340.0 + 1e-9, 10.0),
+        "climb_mach": mach,
+        "cruise_mach": mach.copy(),
+        "mass_kg": np.linspace(af.mass_min_kg, af.mass_max_kg, max(n_mass, 2)),
+        "isa_dev_K": np.round(isa, 9),
+    }
+
+
+def _grid(name: str, values: Sequence[float] | FloatArray | None, default: FloatArray
+          ) -> FloatArray:
+    v = default if values is None else np.asarray(values, dtype=float)
+    if v.ndim != 1 or v.size < 2:
+        raise EnvelopeError(f"APDB grid {name} needs at least two values, got {v}")
+    if not np.all(np.isfinite(v)) or np.any(np.diff(v) <= 0.0):
+        raise EnvelopeError(f"APDB grid {name} must be finite and strictly increasing, got {v}")
+    return v.copy()
+
+
+def _require_inside(name: str, grid: FloatArray, lo: float, hi: float, unit: str) -> None:
+    if grid[0] < lo - 1e-9 or grid[-1] > hi + 1e-9:
+        raise EnvelopeError(f"APDB grid {name} [{grid[0]:g}, {grid[-1]:g}] {unit} is outside "
+                            f"the aircraft's tables [{lo:g}, {hi:g}] {unit}")
+
+
+def _mach_range(aircraft: Aircraft) -> tuple[float, float]:
+    """Mach range where the aerodynamic and engine tables all hold (subsonic)."""
+    lo, hi = aircraft.engine.mach_range
+    for name in aircraft.engine.TABLES:
+        b = aircraft.engine.tables[name].bounds["mach"]
+        lo, hi = max(lo, b[0]), min(hi, b[1])
+    a_lo, a_hi = aircraft.aero.bounds["mach"]
+    return max(lo, a_lo), min(hi, a_hi, 0.99)
+
+
+def _newton(aircraft: Aircraft, state: TrimState) -> BoolArray:
+    """Solve a batch of trims by the batched Newton iteration of :func:`balance.solve`.
+
+    Without its per-point scipy fallback: the points it would rescue on a
+    database grid lie outside the aerodynamic tables, and it costs far more
+    than the batch. Returns the converged points inside the tables.
+    """
+    problem = balance.Problem(aircraft, state)
+    sol = newton_batch(problem.fun_jac, problem.initial_guess(), max_step=problem.max_step(),
+                       tol=balance.TOLERANCE)
+    state.alpha, state.dstab = sol.x[0], sol.x[1]
+    if state.unknown is Unknown.GAMMA:
+        state.gamma = sol.x[2]
+    else:
+        state.thrust = sol.x[2]
+    problem.evaluate(sol.x, np.arange(state.size), jacobian=False)
+    state.residual, state.converged, state.iterations = sol.residual, sol.converged, sol.iterations
+    state.in_tables = problem.in_range.copy()
+    return state.converged & state.in_tables
+
+
+def _tabulate(aircraft: Aircraft, name: str, grids: tuple[FloatArray, ...], cg: float
+              ) -> SubDatabase:
+    """Trim every grid point of one sub-database in one batch."""
+    shape = tuple(g.size for g in grids)
+    mesh = [m.ravel() for m in np.meshgrid(*grids, indexing="ij")]
+    h = mesh[0] * FT
+    speed, mass, isa = mesh[1], mesh[2], mesh[3]
+    lo, hi = _mach_range(aircraft)
+    if name == CLIMB_CAS:
+        cas = speed * KT
+        trim = ((cas >= atm.mach_to_cas_array(np.full(h.size, lo), h, isa))
+                & (cas <= atm.mach_to_cas_array(np.full(h.size, hi), h, isa)))
+        mach, tas = atm.cas_to_mach_tas_array(cas[trim], h[trim], isa[trim])
+        cas = cas[trim]
+    else:
+        trim = (speed >= lo - 1e-12) & (speed <= hi + 1e-12)
+        mach = speed[trim]
+        cas, tas = atm.mach_to_cas_tas_array(mach, h[trim], isa[trim])
+    k = int(trim.sum())
+    c = {"altitude": h[trim], "isa_dev": isa[trim], "tas": tas, "mach": mach, "cas": cas,
+         "mass": mass[trim], "cg_pct_mac": np.full(k, cg), "twist_deg": None}
+    outputs = {key: np.full(h.size, np.nan) for key in OUTPUTS[name]}
+    above = 0
+    if k:
+        if name == CRUISE:
+            state = balance.make_state(aircraft, c, unknown=Unknown.THRUST)
+            good = np.flatnonzero(_newton(aircraft, state))
+            solved = state.take(good)
+            limited = balance.finish_level(aircraft, solved)
+            mcr = aircraft.engine_spec.count * aircraft.engine.thrust_rating(
+                "MCR", solved.altitude, solved.mach, solved.isa_dev)
+            columns = {"fuel_flow_kgps": solved.fuel_flow, "thrust_N": solved.thrust,
+                       "mcr_thrust_N": mcr, "above_mcr": limited.astype(float)}
+            above = int(limited.sum())
+        else:
+            schedule = Schedule.CAS if name == CLIMB_CAS else Schedule.MACH
+            n1 = aircraft.engine.n1_rating("MCL", c["altitude"], c["mach"], c["isa_dev"])
+            state = balance.make_state(aircraft, c, unknown=Unknown.GAMMA, n1_pct=n1,
+                                       speed_factor=balance.schedule_factor(schedule, c),
+                                       wind_factor=np.zeros(k))
+            good = np.flatnonzero(_newton(aircraft, state))
+            solved = state.take(good)
+            balance.finish_rated(aircraft, solved)
+            excess = solved.mass * G0 * np.sin(solved.gamma) * (1.0 + solved.speed_factor)
+            columns = {"thrust_N": solved.thrust, "excess_thrust_N": excess,
+                       "fuel_flow_kgps": solved.fuel_flow}
+        where = np.flatnonzero(trim)[good]
+        for key, value in columns.items():
+            outputs[key][where] = value
+    else:
+        good = np.zeros(0, dtype=np.intp)
+    report = TableReport(cells=h.size, untrimmed=h.size - k, not_converged=k - good.size,
+                         above_mcr=above)
+    return SubDatabase(name=name, axis_values=grids,
+                       columns={key: v.reshape(shape) for key, v in outputs.items()},
+                       report=report)
+
+
+def build_apdb(
+    aircraft: Aircraft | str,
+    *,
+    altitude_ft: Sequence[float] | FloatArray | None = None,
+    cas_kt: Sequence[float] | FloatArray | None = None,
+    climb_mach: Sequence[float] | FloatArray | None = None,
+    cruise_mach: Sequence[float] | FloatArray | None = None,
+    mass_kg: Sequence[float] | FloatArray | None = None,
+    isa_dev_K: Sequence[float] | FloatArray | None = None,
+    cg_pct_mac: float = 25.0,
+) -> APDB:
+    """Build the APDB of an aircraft by batched trims over full grids.
+
+    Parameters
+    ----------
+    aircraft : Aircraft or str
+        The aircraft, or a built-in name (``"crj700"``).
+    altitude_ft : sequence of float, optional
+        Pressure-altitude nodes [ft], strictly increasing (all sub-databases).
+    cas_kt : sequence of float, optional
+        CAS nodes of the constant-CAS climb [kt].
+    climb_mach, cruise_mach : sequence of float, optional
+        Mach nodes of the constant-Mach climb and of the cruise.
+    mass_kg : sequence of float, optional
+        Mass nodes [kg].
+    isa_dev_K : sequence of float, optional
+        ΔISA nodes [K].
+    cg_pct_mac : float
+        CG of every trim [% MAC].
+
+    Omitted grids take :func:`default_grids`. Every trim is at the
+    reference winglet twist, in still air. Points outside the Mach range of
+    the aircraft's tables are not trimmed; they and the points whose trim
+    does not converge inside the aerodynamic tables are NaN (counted in each
+    sub-database's ``report``). Speeds beyond Vmo/Mmo are trimmed like any
+    other (so that cells at the edge of the envelope interpolate); the
+    envelope a prediction can use is :attr:`APDB.limits`.
+
+    Returns
+    -------
+    APDB
+
+    Raises
+    ------
+    EnvelopeError
+        A grid that is not strictly increasing, lies outside the aircraft's
+        tables, or a CG outside the airframe's range.
+    """
+    if isinstance(aircraft, str):
+        from perfbox.aircraft import load_aircraft
+
+        ac = load_aircraft(aircraft)
+    else:
+        ac = aircraft
+    af = ac.airframe
+    defaults = default_grids(ac)
+    alt = _grid("altitude_ft", altitude_ft, defaults["altitude_ft"])
+    cas = _grid("cas_kt", cas_kt, defaults["cas_kt"])
+    m_climb = _grid("climb_mach", climb_mach, defaults["climb_mach"])
+    m_cruise = _grid("cruise_mach", cruise_mach, defaults["cruise_mach"])
+    mass = _grid("mass_kg", mass_kg, defaults["mass_kg"])
+    isa = _grid("isa_dev_K", isa_dev_K, defaults["isa_dev_K"])
+    alt_lo, alt_hi = (x / FT for x in ac.engine.altitude_range_m)
+    _require_inside("altitude_ft", alt, max(alt_lo, atm.H_MIN / FT), min(alt_hi, atm.H_MAX / FT),
+                    "ft")
+    _require_inside("isa_dev_K", isa, *ac.engine.isa_dev_range_K, "K")
+    if mass[0] <= 0.0:
+        raise EnvelopeError(f"APDB grid mass_kg must be positive, got {mass[0]:g} kg")
+    if not af.cg_min_pct_mac <= cg_pct_mac <= af.cg_max_pct_mac:
+        raise EnvelopeError(f"cg_pct_mac = {cg_pct_mac:g} % MAC is outside the airframe's range "
+                            f"[{af.cg_min_pct_mac:g}, {af.cg_max_pct_mac:g}] % MAC")
+    start = time.perf_counter()
+    grids = {CLIMB_CAS: (alt, cas, mass, isa), CLIMB_MACH: (alt, m_climb, mass, isa),
+             CRUISE: (alt, m_cruise, mass, isa)}
+    subs = {name: _tabulate(ac, name, g, float(cg_pct_mac)) for name, g in grids.items()}
+    elapsed = time.perf_counter() - start
+    mach_lo, mach_hi = _mach_range(ac)
+    limits = APDBLimits(
+        vmo_kt=float(min(cas[-1], af.vmo_kt)),
+        mmo=float(min(m_climb[-1], m_cruise[-1], af.mmo, mach_hi)),
+        mass_min_kg=float(max(mass[0], af.mass_min_kg)),
+        mass_max_kg=float(min(mass[-1], af.mass_max_kg)),
+        cg_min_pct_mac=float(cg_pct_mac), cg_max_pct_mac=float(cg_pct_mac),
+        altitude_max_ft=float(min(alt[-1], af.ceiling_ft)),
+        isa_dev_range_K=(float(isa[0]), float(isa[-1])),
+        altitude_min_ft=float(alt[0]), cas_min_kt=float(cas[0]),
+        mach_min=float(max(m_climb[0], m_cruise[0], mach_lo)),
+    )
+    from perfbox import __version__
+
+    provenance = (
+        f"Aero-propulsive database (APDB) of the aircraft {ac.name!r} "
+        f"({af.name}; engines {ac.engine_spec.count} x {ac.engine_spec.name}).",
+        f"Computed by perfbox {__version__}'s trim (perfbox.balance, batched Newton) at CG "
+        f"{cg_pct_mac:g} % MAC and winglet twist {TWIST_REF_DEG:g} deg (reference), still air.",
+        "excess_thrust_N = T cos(alpha + phi_T) - D = m g sin(gamma) (1 + (V/g) dV/dh) at the "
+        "MCL climb trim; SFC = fuel_flow_kgps / thrust_N.",
+        "nan: no trim at this grid point (outside the tables' Mach range, or not converged "
+        "inside the aerodynamic tables).",
+    )
+    return APDB(aircraft=ac.name, cg_pct_mac=float(cg_pct_mac), twist_deg=TWIST_REF_DEG,
+                limits=limits, climb_cas=subs[CLIMB_CAS], climb_mach=subs[CLIMB_MACH],
+                cruise=subs[CRUISE], build_time_s=elapsed, provenance=provenance)
+
+
+__all__ = ["APDB", "APDBLimits", "SubDatabase", "TableReport", "build_apdb", "default_grids",
+           "load_apdb", "AXES", "OUTPUTS", "NAMES"]

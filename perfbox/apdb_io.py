@@ -1,0 +1,691 @@
+"""The tables of an APDB and their files: sub-databases, envelope, CSV and TOML.
+
+A :class:`SubDatabase` holds one sub-database of :mod:`perfbox.apdb` on its
+full grid (NaN where no trim exists) and interpolates it; :class:`APDBLimits`
+is the envelope of a database. :func:`save_apdb` and :func:`load_apdb` write
+and read a whole database.
+
+A saved database is a directory holding
+
+- ``climb_cas.csv``, ``climb_mach.csv``, ``cruise.csv``: the project's table
+  format (``#`` provenance lines, then a header of columns named with their
+  unit, the axes first, then the outputs; one row per grid point, the full
+  Cartesian grid exactly once);
+- ``apdb.toml``: the manifest, with ``[apdb]`` (aircraft, CG, twist, build
+  time), ``[limits]`` (the envelope, :class:`APDBLimits`) and
+  ``[tables.<name>]`` for each sub-database (``file``, ``axes``, ``outputs``,
+  ``description`` and the build counts ``cells, untrimmed, not_converged,
+  above_mcr``).
+
+**NaN cells.** Grid points without a trim are written with the literal
+``nan`` in every output column (never a filled number). The table loader
+of the aerodynamic and engine sets, :func:`perfbox.tables.load_table`,
+refuses non-finite values and so refuses these files on purpose (as it
+refuses the APDB's ``mass_kg`` and ``above_mcr`` columns); they are read by
+:func:`load_apdb`, whose parser is as strict otherwise: exact header, every
+row complete, numbers only, ``nan`` only in output columns and in all of a
+row's outputs at once, the full grid exactly once, axes strictly
+increasing, and the manifest's counts and limits consistent with the
+files. Every error is a :class:`~perfbox.errors.TableError` naming the file
+and the line.
+
+Numbers are written with Python's shortest round-trip representation, so
+a saved and reloaded database is bit-for-bit the same. Every file is written
+to a temporary file in the directory and moved into place
+(:func:`os.replace`), the manifest last.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from perfbox.errors import TableError
+from perfbox.grid import GridGroup
+from perfbox.tables import Table, read_toml
+from perfbox.units import FT, KT
+
+if TYPE_CHECKING:
+    from perfbox.apdb import APDB
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+CLIMB_CAS = "climb_cas"
+CLIMB_MACH = "climb_mach"
+CRUISE = "cruise"
+NAMES = (CLIMB_CAS, CLIMB_MACH, CRUISE)
+"""The sub-databases, in file order."""
+
+AXES: dict[str, tuple[str, ...]] = {
+    CLIMB_CAS: ("altitude_ft", "cas_kt", "mass_kg", "isa_dev_K"),
+    CLIMB_MACH: ("altitude_ft", "mach", "mass_kg", "isa_dev_K"),
+    CRUISE: ("altitude_ft", "mach", "mass_kg", "isa_dev_K"),
+}
+"""Axis columns of each sub-database (file units)."""
+
+OUTPUTS: dict[str, tuple[str, ...]] = {
+    CLIMB_CAS: ("thrust_N", "excess_thrust_N", "fuel_flow_kgps"),
+    CLIMB_MACH: ("thrust_N", "excess_thrust_N", "fuel_flow_kgps"),
+    CRUISE: ("fuel_flow_kgps", "thrust_N", "mcr_thrust_N", "above_mcr"),
+}
+"""Output columns stored in each file. The climb files store the MCL fuel flow;
+the SFC is derived from it as fuel_flow / thrust, exactly, at build and at load."""
+
+DESCRIPTIONS = {
+    CLIMB_CAS: "climb at constant CAS at the MCL rating, still air",
+    CLIMB_MACH: "climb at constant Mach at the MCL rating, still air",
+    CRUISE: "steady level flight (thrust for level unaccelerated flight)",
+}
+
+COLUMN_UNITS: dict[str, tuple[str, float]] = {
+    "altitude_ft": ("altitude", FT),
+    "cas_kt": ("cas", KT),
+    "mach": ("mach", 1.0),
+    "mass_kg": ("mass", 1.0),
+    "isa_dev_K": ("isa_dev", 1.0),
+    "thrust_N": ("thrust", 1.0),
+    "excess_thrust_N": ("excess_thrust", 1.0),
+    "fuel_flow_kgps": ("fuel_flow", 1.0),
+    "mcr_thrust_N": ("mcr_thrust", 1.0),
+    "above_mcr": ("above_mcr", 1.0),
+}
+"""SI name and factor to SI of every APDB column (``mass_kg`` and ``above_mcr``
+are APDB columns that the aero and engine table sets do not use)."""
+
+VALID_TOLERANCE = 1e-9
+"""A lookup is valid when the interpolated validity mask exceeds 1 − this: every
+corner of its cell with a weight above it holds a trim."""
+
+LIMIT_KEYS = ("vmo_kt", "mmo", "mass_min_kg", "mass_max_kg", "cg_min_pct_mac", "cg_max_pct_mac",
+              "altitude_min_ft", "altitude_max_ft", "isa_dev_min_K", "isa_dev_max_K",
+              "cas_min_kt", "mach_min")
+"""The keys of a manifest's ``[limits]`` (:meth:`APDBLimits.as_dict`)."""
+
+
+# ------------------------------------------------------------------ limits
+@dataclass(frozen=True)
+class APDBLimits:
+    """The envelope that predictions from an APDB alone can honour.
+
+    The grids' ranges intersected with the aircraft's limits at build time.
+
+    Parameters
+    ----------
+    vmo_kt : float
+        Highest CAS [kt]: the CAS grid's top and the aircraft's Vmo.
+    mmo : float
+        Highest Mach number: the Mach grids' tops and the aircraft's Mmo.
+    mass_min_kg, mass_max_kg : float
+        Mass range [kg].
+    cg_min_pct_mac, cg_max_pct_mac : float
+        CG range [% MAC]: both the CG of the build.
+    altitude_max_ft : float
+        Highest pressure altitude [ft]: the grid's top and the aircraft's ceiling.
+    isa_dev_range_K : tuple of float
+        ΔISA range [K]: the grid's, inside the engine tables'.
+    altitude_min_ft : float
+        Lowest pressure altitude [ft] of the grids.
+    cas_min_kt : float
+        Lowest CAS [kt] of the constant-CAS grid (climbs and accelerations).
+    mach_min : float
+        Lowest Mach number of the constant-Mach climb and cruise grids.
+    """
+
+    vmo_kt: float
+    mmo: float
+    mass_min_kg: float
+    mass_max_kg: float
+    cg_min_pct_mac: float
+    cg_max_pct_mac: float
+    altitude_max_ft: float
+    isa_dev_range_K: tuple[float, float]
+    altitude_min_ft: float = 0.0
+    cas_min_kt: float = 0.0
+    mach_min: float = 0.0
+
+    def __post_init__(self) -> None:
+        pairs = (("altitude_min_ft", self.altitude_min_ft, "altitude_max_ft",
+                  self.altitude_max_ft),
+                 ("cas_min_kt", self.cas_min_kt, "vmo_kt", self.vmo_kt),
+                 ("mach_min", self.mach_min, "mmo", self.mmo),
+                 ("mass_min_kg", self.mass_min_kg, "mass_max_kg", self.mass_max_kg),
+                 ("cg_min_pct_mac", self.cg_min_pct_mac, "cg_max_pct_mac", self.cg_max_pct_mac),
+                 ("isa_dev_min_K", self.isa_dev_range_K[0], "isa_dev_max_K",
+                  self.isa_dev_range_K[1]))
+        for lo_name, lo, hi_name, hi in pairs:
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise TableError(f"APDB limits: {lo_name} = {lo!r} and {hi_name} = {hi!r} must be "
+                                 "finite with the first not above the second")
+
+    def as_dict(self) -> dict[str, float]:
+        """The limits as flat keys with units (the manifest's ``[limits]``)."""
+        isa = {"isa_dev_min_K": self.isa_dev_range_K[0], "isa_dev_max_K": self.isa_dev_range_K[1]}
+        return {k: float(isa[k] if k in isa else getattr(self, k)) for k in LIMIT_KEYS}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, float]) -> APDBLimits:
+        """Inverse of :meth:`as_dict`."""
+        v = dict(values)
+        isa = (v.pop("isa_dev_min_K"), v.pop("isa_dev_max_K"))
+        return cls(isa_dev_range_K=isa, **v)
+
+
+# ------------------------------------------------------------ sub-database
+@dataclass(frozen=True)
+class TableReport:
+    """How a sub-database's grid was filled.
+
+    Parameters
+    ----------
+    cells : int
+        Grid points.
+    untrimmed : int
+        Points outside the Mach range of the aircraft's tables (not trimmed).
+    not_converged : int
+        Trimmed points without a converged trim inside the aerodynamic tables.
+    above_mcr : int
+        Level-flight points needing more than the MCR rating (cruise only).
+    """
+
+    cells: int
+    untrimmed: int
+    not_converged: int
+    above_mcr: int = 0
+
+    @property
+    def nan(self) -> int:
+        """Grid points without a value."""
+        return self.untrimmed + self.not_converged
+
+
+@dataclass(frozen=True, eq=False)
+class SubDatabase:
+    """One sub-database: a full grid of outputs with NaN where no trim exists.
+
+    Parameters
+    ----------
+    name : {"climb_cas", "climb_mach", "cruise"}
+    axis_values : tuple of ndarray
+        Node values of the axes :data:`AXES` ``[name]``, in the file's units
+        (ft, kt or Mach, kg, K), strictly increasing.
+    columns : dict of str to ndarray
+        The outputs :data:`OUTPUTS` ``[name]`` (SI), each of the grid's shape,
+        NaN together at the points without a trim.
+    report : TableReport
+    source : str
+        The file it was read from, or ``""``.
+    provenance : tuple of str
+        The file's ``#`` lines.
+
+    Attributes
+    ----------
+    tables : dict of str to Table
+        The outputs (``thrust, excess_thrust, fuel_flow, sfc`` or
+        ``fuel_flow, thrust, mcr_thrust, above_mcr``) and ``valid`` as
+        :class:`~perfbox.tables.Table` over the SI axes (``altitude, cas`` or
+        ``mach, mass, isa_dev``). Cells without a trim hold 0 there: use
+        :meth:`lookup`, which applies ``valid``.
+    """
+
+    name: str
+    axis_values: tuple[FloatArray, ...]
+    columns: dict[str, FloatArray]
+    report: TableReport
+    source: str = ""
+    provenance: tuple[str, ...] = ()
+    tables: dict[str, Table] = field(init=False, repr=False)
+    _group: GridGroup = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        where = f"APDB table {self.name!r}" + (f" ({self.source})" if self.source else "")
+        if self.name not in AXES:
+            raise TableError(f"{where}: unknown sub-database; expected one of {NAMES}")
+        labels = AXES[self.name]
+        if len(self.axis_values) != len(labels):
+            raise TableError(f"{where}: needs the axes {labels}")
+        values = tuple(np.array(v, dtype=float) for v in self.axis_values)
+        shape = tuple(v.size for v in values)
+        if set(self.columns) != set(OUTPUTS[self.name]):
+            raise TableError(f"{where}: outputs {sorted(self.columns)} are not "
+                             f"{list(OUTPUTS[self.name])}")
+        columns = {k: np.array(self.columns[k], dtype=float) for k in OUTPUTS[self.name]}
+        nan = None
+        for key, col in columns.items():
+            if col.shape != shape:
+                raise TableError(f"{where}: column {key!r} has the shape {col.shape}, "
+                                 f"the grid {shape}")
+            if np.any(np.isinf(col)):
+                raise TableError(f"{where}: column {key!r} holds an infinite value")
+            nan = np.isnan(col) if nan is None else nan
+            if not np.array_equal(nan, np.isnan(col)):
+                raise TableError(f"{where}: the outputs are not NaN at the same points")
+        assert nan is not None
+        if nan.all():
+            raise TableError(f"{where}: no grid point holds a trim")
+        valid = ~nan
+        si_axes = tuple(COLUMN_UNITS[label][0] for label in labels)
+        factors = tuple(COLUMN_UNITS[label][1] for label in labels)
+        grids = tuple(v * f for v, f in zip(values, factors, strict=True))
+        stored = {COLUMN_UNITS[k][0]: np.where(valid, col, 0.0) for k, col in columns.items()}
+        if "excess_thrust" in stored:
+            ratio = np.ones(shape)
+            np.divide(columns["fuel_flow_kgps"], columns["thrust_N"], out=ratio, where=valid)
+            stored["sfc"] = np.where(valid, ratio, 0.0)
+        stored["valid"] = valid.astype(float)
+        tables = {
+            key: Table(name=f"{self.name}.{key}", axes=si_axes, grids=grids, values=v,
+                       output=key, policy="nan", labels=labels, factors=factors,
+                       source=self.source, provenance=self.provenance)
+            for key, v in stored.items()
+        }
+        for array in (*values, *columns.values()):
+            array.flags.writeable = False
+        object.__setattr__(self, "axis_values", values)
+        object.__setattr__(self, "columns", columns)
+        object.__setattr__(self, "tables", tables)
+        object.__setattr__(self, "_group", GridGroup(list(tables), list(tables.values())))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Axis columns in the file's units."""
+        return AXES[self.name]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape."""
+        return tuple(v.size for v in self.axis_values)
+
+    def bounds(self) -> dict[str, tuple[float, float]]:
+        """Lowest and highest node of each axis, in the file's units."""
+        return {label: (float(v[0]), float(v[-1]))
+                for label, v in zip(self.labels, self.axis_values, strict=True)}
+
+    def lookup(self, altitude: Any, speed: Any, mass: Any, isa_dev: Any
+               ) -> tuple[dict[str, FloatArray], BoolArray]:
+        """Interpolate every output at SI points.
+
+        Parameters
+        ----------
+        altitude : array_like
+            Pressure altitude [m].
+        speed : array_like
+            CAS [m/s] (``climb_cas``) or Mach number.
+        mass : array_like
+            Mass [kg].
+        isa_dev : array_like
+            ΔISA [K].
+
+        Returns
+        -------
+        values : dict of str to ndarray
+            The outputs (flat arrays of the broadcast size), NaN outside the
+            grid and in cells touching a point without a trim.
+        ok : ndarray of bool
+            Where the values are finite.
+        """
+        arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                       for x in (altitude, speed, mass, isa_dev)))
+        coords = [np.ravel(a) for a in arrays]
+        stacked, _, inside = self._group.evaluate_stacked(coords, "clip", False)
+        names = self._group.names
+        ok = inside & (stacked[names.index("valid")] > 1.0 - VALID_TOLERANCE)
+        values = {n: np.where(ok, stacked[k], np.nan) for k, n in enumerate(names)
+                  if n != "valid"}
+        return values, ok
+
+
+MANIFEST = "apdb.toml"
+FORMAT = 1
+"""Version of the file layout written by :func:`save_apdb`."""
+
+_NAN_NOTE = ("nan marks a grid point without a trim; read this file with perfbox.apdb.load_apdb "
+             "(perfbox.tables.load_table refuses non-finite values)")
+_COUNTS = ("cells", "untrimmed", "not_converged", "above_mcr")
+
+
+# ------------------------------------------------------------------ writing
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _numbers(values: FloatArray) -> list[str]:
+    return [repr(v) for v in values.tolist()]
+
+
+def table_text(db: APDB, name: str) -> str:
+    """The CSV text of one sub-database."""
+    sub = db.databases[name]
+    header = [*AXES[name], *OUTPUTS[name]]
+    mesh = np.meshgrid(*sub.axis_values, indexing="ij")
+    columns = [_numbers(m.ravel()) for m in mesh]
+    columns += [_numbers(sub.columns[k].ravel()) for k in OUTPUTS[name]]
+    r = sub.report
+    comments = [
+        *db.provenance,
+        f"Sub-database {name}: {DESCRIPTIONS[name]}; CG {db.cg_pct_mac:g} % MAC, twist "
+        f"{db.twist_deg:g} deg.",
+        f"{r.cells} grid points, {r.nan} without a trim ({r.untrimmed} outside the tables' "
+        f"Mach range, {r.not_converged} not converged).",
+        _NAN_NOTE + ".",
+    ]
+    lines = [f"# {c}" for c in comments]
+    lines.append(",".join(header))
+    lines.extend(",".join(row) for row in zip(*columns, strict=True))
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def manifest_text(db: APDB) -> str:
+    """The TOML text of the manifest."""
+    from perfbox import __version__
+
+    lines = [f"# Aero-propulsive database (APDB) of {db.aircraft!r}: manifest of the tables "
+             "below (perfbox.apdb_io).", f"# {_NAN_NOTE}.", "", "[apdb]"]
+    head = {"format": FORMAT, "aircraft": db.aircraft, "cg_pct_mac": db.cg_pct_mac,
+            "twist_deg": db.twist_deg, "build_time_s": db.build_time_s,
+            "perfbox_version": __version__, "provenance": list(db.provenance)}
+    lines += [f"{k} = {_toml_value(v)}" for k, v in head.items()]
+    lines += ["", "[limits]"]
+    lines += [f"{k} = {_toml_value(float(v))}" for k, v in db.limits.as_dict().items()]
+    for name, sub in db.databases.items():
+        r = sub.report
+        entry = {"file": f"{name}.csv", "axes": list(AXES[name]), "outputs": list(OUTPUTS[name]),
+                 "description": DESCRIPTIONS[name], "cells": r.cells, "untrimmed": r.untrimmed,
+                 "not_converged": r.not_converged, "above_mcr": r.above_mcr}
+        lines += ["", f"[tables.{name}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def save_apdb(db: APDB, directory: str | Path) -> Path:
+    """Write an APDB to a directory (created if needed); return the manifest's path.
+
+    The three CSV files are written first and the manifest last, each
+    atomically, so that a directory with a manifest always has complete tables.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    for name in NAMES:
+        _write_atomic(directory / f"{name}.csv", table_text(db, name))
+    path = directory / MANIFEST
+    _write_atomic(path, manifest_text(db))
+    return path
+
+
+# ------------------------------------------------------------------ reading
+def _finite_number(path: Path, where: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise TableError(f"manifest {path}: {where} {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _count(path: Path, where: str, key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise TableError(f"manifest {path}: {where} {key} must be a count >= 0, got {value!r}")
+    return value
+
+
+def _exact_keys(path: Path, where: str, table: Any, required: set[str],
+                optional: frozenset[str] = frozenset()) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise TableError(f"manifest {path}: {where} must be a table")
+    missing = required - set(table)
+    unknown = set(table) - required - optional
+    if missing or unknown:
+        raise TableError(f"manifest {path}: {where} has missing keys {sorted(missing) or 'none'} "
+                         f"and unknown keys {sorted(unknown) or 'none'}")
+    return table
+
+
+def read_grid_csv(path: Path, axes: tuple[str, ...], outputs: tuple[str, ...]
+                  ) -> tuple[tuple[FloatArray, ...], dict[str, FloatArray], tuple[str, ...]]:
+    """Read one APDB table file strictly.
+
+    Returns
+    -------
+    axis_values : tuple of ndarray
+        The nodes of each axis (file units).
+    columns : dict of str to ndarray
+        Each output on the grid, NaN where the file says ``nan``.
+    provenance : tuple of str
+        The ``#`` lines.
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TableError(f"APDB table file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TableError(f"APDB table file {path} cannot be read: {exc}") from None
+    lines = text.splitlines()
+    n_comment = 0
+    while n_comment < len(lines) and (lines[n_comment].startswith("#")
+                                      or not lines[n_comment].strip()):
+        n_comment += 1
+    provenance = tuple(line.lstrip("#").strip() for line in lines[:n_comment]
+                       if line.startswith("#"))
+    if n_comment == len(lines):
+        raise TableError(f"APDB table file {path} has no header line")
+    header = [h.strip() for h in lines[n_comment].split(",")]
+    expected = [*axes, *outputs]
+    if header != expected:
+        raise TableError(f"APDB table file {path}, line {n_comment + 1}: the header {header} "
+                         f"is not {expected}")
+    first = n_comment + 2  # line number of the first row
+    body = lines[n_comment + 1:]
+    if not body:
+        raise TableError(f"APDB table file {path} has a header but no rows")
+    width = len(expected)
+    commas = np.fromiter((line.count(",") for line in body), dtype=np.intp, count=len(body))
+    if np.any(commas != width - 1):
+        k = int(np.argmax(commas != width - 1))
+        raise TableError(f"APDB table file {path}, line {first + k}: {commas[k] + 1} fields, "
+                         f"expected {width}")
+    # the C parser; only the literal "nan" reads as NaN, anything else not a number
+    # leaves its column as text
+    frame = pd.read_csv(io.StringIO("\n".join(body)), header=None, names=expected,
+                        skipinitialspace=True, keep_default_na=False, na_values=["nan"],
+                        skip_blank_lines=False)
+    data = np.empty(frame.shape)
+    for j, column in enumerate(expected):
+        raw = frame[column]
+        if pd.api.types.is_float_dtype(raw.dtype) or pd.api.types.is_integer_dtype(raw.dtype):
+            data[:, j] = raw.to_numpy(dtype=float)
+            continue
+        text_values = raw.astype(str).str.strip()
+        values = pd.to_numeric(text_values, errors="coerce").to_numpy(dtype=float)
+        wrong = np.isnan(values) & (text_values.to_numpy() != "nan")
+        if not wrong.any():  # numbers and nan, with spaces around them
+            data[:, j] = values
+            continue
+        k = int(np.argmax(wrong))
+        raise TableError(f"APDB table file {path}, line {first + k}, column {column!r}: "
+                         f"{raw.iloc[k]!r} is not a number")
+    n_axes = len(axes)
+    bad = ~np.isfinite(data)
+    bad[:, n_axes:] &= ~np.isnan(data[:, n_axes:])  # nan (the literal) marks no trim
+    if np.any(bad):
+        k, j = np.argwhere(bad)[0]
+        what = "a finite number" if j < n_axes else "a finite number or nan"
+        raise TableError(f"APDB table file {path}, line {first + k}, column {expected[j]!r}: "
+                         f"{data[k, j]!r} is not {what}")
+    nan = np.isnan(data[:, n_axes:])
+    mixed = nan.any(axis=1) & ~nan.all(axis=1)
+    if np.any(mixed):
+        k = int(np.argmax(mixed))
+        raise TableError(f"APDB table file {path}, line {first + k}: nan in some outputs only "
+                         "(a point without a trim is nan in every output)")
+    grids, codes = [], []
+    for j, column in enumerate(axes):
+        x = data[:, j]
+        grid = np.unique(x)
+        if grid.size < 2:
+            raise TableError(f"APDB table file {path}: axis {column!r} has fewer than two values")
+        close = np.diff(grid) <= 1e-9 * (grid[-1] - grid[0])
+        if np.any(close):
+            k = int(np.argmax(close))
+            raise TableError(f"APDB table file {path}: axis {column!r} values {grid[k]!r} and "
+                             f"{grid[k + 1]!r} nearly coincide")
+        grids.append(grid)
+        codes.append(np.searchsorted(grid, x))
+    shape = tuple(g.size for g in grids)
+    flat = np.ravel_multi_index(codes, shape)
+    counts = np.bincount(flat, minlength=int(np.prod(shape)))
+    if np.any(counts > 1):
+        rows_at = np.flatnonzero(flat == int(np.argmax(counts > 1)))
+        raise TableError(f"APDB table file {path}: duplicate rows at lines "
+                         f"{', '.join(str(first + r) for r in rows_at)}")
+    if np.any(counts == 0):
+        missing = np.unravel_index(int(np.argmax(counts == 0)), shape)
+        point = ", ".join(f"{a}={g[i]!r}" for a, g, i in zip(axes, grids, missing, strict=True))
+        raise TableError(f"APDB table file {path}: the grid has {int(np.sum(counts == 0))} "
+                         f"missing point(s), first at {point}")
+    columns = {}
+    for j, column in enumerate(outputs):
+        values = np.empty(flat.size)
+        values[flat] = data[:, n_axes + j]
+        columns[column] = values.reshape(shape)
+    return tuple(grids), columns, provenance
+
+
+def _check_limits(path: Path, limits: APDBLimits, subs: dict[str, SubDatabase],
+                  cg: float) -> None:
+    """The manifest's limits must lie inside the grids and name the build CG."""
+    def span(name: str, axis: int) -> tuple[float, float]:
+        v = subs[name].axis_values[axis]
+        return float(v[0]), float(v[-1])
+
+    lim = limits.as_dict()
+    # (low key, high key, axis, sub-databases): the limits must lie inside every grid
+    ranges = (("altitude_min_ft", "altitude_max_ft", 0, NAMES), ("mass_min_kg", "mass_max_kg", 2,
+              NAMES), ("isa_dev_min_K", "isa_dev_max_K", 3, NAMES),
+              ("mach_min", "mmo", 1, NAMES[1:]), ("cas_min_kt", "vmo_kt", 1, NAMES[:1]))
+    checks = [("cg_min_pct_mac", lim["cg_min_pct_mac"] == cg),
+              ("cg_max_pct_mac", lim["cg_max_pct_mac"] == cg)]
+    for lo_key, hi_key, axis, names in ranges:
+        spans = [span(n, axis) for n in names]
+        checks.append((lo_key, lim[lo_key] >= max(s[0] for s in spans)))
+        checks.append((hi_key, lim[hi_key] <= min(s[1] for s in spans)))
+    for key, ok in checks:
+        if not ok:
+            raise TableError(f"manifest {path}: [limits] {key} = "
+                             f"{limits.as_dict()[key]!r} is outside the tables' grids "
+                             "(or is not the build CG)")
+
+
+def load_apdb(directory: str | Path) -> APDB:
+    """Read an APDB directory written by :func:`save_apdb`.
+
+    Parameters
+    ----------
+    directory : str or Path
+        The directory holding ``apdb.toml`` and the three CSV files.
+
+    Returns
+    -------
+    APDB
+
+    Raises
+    ------
+    TableError
+        Anything missing or malformed, naming the file (and the line of a CSV).
+    """
+    from perfbox.apdb import APDB
+
+    directory = Path(directory)
+    path = directory / MANIFEST
+    manifest = read_toml(path)
+    _exact_keys(path, "the manifest", manifest, {"apdb", "limits", "tables"})
+    head = _exact_keys(path, "[apdb]", manifest["apdb"],
+                       {"format", "aircraft", "cg_pct_mac", "twist_deg"},
+                       frozenset({"build_time_s", "perfbox_version", "provenance"}))
+    if head["format"] != FORMAT or isinstance(head["format"], bool):
+        raise TableError(f"manifest {path}: [apdb] format = {head['format']!r}; this perfbox "
+                         f"reads format {FORMAT}")
+    if not isinstance(head["aircraft"], str) or not head["aircraft"]:
+        raise TableError(f"manifest {path}: [apdb] aircraft must be a non-empty string")
+    cg = _finite_number(path, "[apdb]", "cg_pct_mac", head["cg_pct_mac"])
+    twist = _finite_number(path, "[apdb]", "twist_deg", head["twist_deg"])
+    build_time = head.get("build_time_s", math.nan)
+    if isinstance(build_time, bool) or not isinstance(build_time, int | float):
+        raise TableError(f"manifest {path}: [apdb] build_time_s must be a number")
+    provenance = head.get("provenance", [])
+    if not (isinstance(provenance, list) and all(isinstance(p, str) for p in provenance)):
+        raise TableError(f"manifest {path}: [apdb] provenance must be a list of strings")
+    raw_limits = _exact_keys(path, "[limits]", manifest["limits"], set(LIMIT_KEYS))
+    try:
+        limits = APDBLimits.from_dict({k: _finite_number(path, "[limits]", k, v)
+                                       for k, v in raw_limits.items()})
+    except TableError as exc:
+        raise TableError(f"manifest {path}: {exc}") from None
+    entries = _exact_keys(path, "[tables]", manifest["tables"], set(NAMES))
+    subs: dict[str, SubDatabase] = {}
+    for name in NAMES:
+        where = f"[tables.{name}]"
+        entry = _exact_keys(path, where, entries[name],
+                            {"file", "axes", "outputs", *_COUNTS}, frozenset({"description"}))
+        file = entry["file"]
+        if (not isinstance(file, str) or not file or Path(file).name != file
+                or file in (".", "..")):
+            raise TableError(f"manifest {path}: {where} file must be a file name in the "
+                             f"manifest's directory, got {file!r}")
+        for key, expected in (("axes", AXES[name]), ("outputs", OUTPUTS[name])):
+            if entry[key] != list(expected):
+                raise TableError(f"manifest {path}: {where} {key} = {entry[key]!r}, expected "
+                                 f"{list(expected)!r}")
+        counts = {k: _count(path, where, k, entry[k]) for k in _COUNTS}
+        csv = directory / file
+        grids, columns, file_provenance = read_grid_csv(csv, AXES[name], OUTPUTS[name])
+        nan = int(np.isnan(columns[OUTPUTS[name][0]]).sum())
+        cells = int(np.prod([g.size for g in grids]))
+        if counts["cells"] != cells or counts["untrimmed"] + counts["not_converged"] != nan:
+            raise TableError(f"manifest {path}: {where} counts {counts['cells']} cells with "
+                             f"{counts['untrimmed'] + counts['not_converged']} without a trim; "
+                             f"{csv} has {cells} with {nan}")
+        if name == "cruise":
+            flag = columns["above_mcr"]
+            if np.any(~np.isnan(flag) & (flag != 0.0) & (flag != 1.0)):
+                raise TableError(f"APDB table file {csv}: above_mcr must be 0, 1 or nan")
+            if int(np.nansum(flag)) != counts["above_mcr"]:
+                raise TableError(f"manifest {path}: {where} above_mcr = "
+                                 f"{counts['above_mcr']} but {csv} flags {int(np.nansum(flag))}")
+        subs[name] = SubDatabase(name=name, axis_values=grids, columns=columns,
+                                 report=TableReport(**counts), source=str(csv),
+                                 provenance=file_provenance)
+    _check_limits(path, limits, subs, cg)
+    return APDB(aircraft=head["aircraft"], cg_pct_mac=cg, twist_deg=twist, limits=limits,
+                climb_cas=subs[NAMES[0]], climb_mach=subs[NAMES[1]], cruise=subs[NAMES[2]],
+                build_time_s=float(build_time), provenance=tuple(provenance))

@@ -1,0 +1,477 @@
+"""The aero-propulsive database: exact at its nodes, close between them, strict files.
+
+References: the trim (``perfbox.trim_climb`` / ``trim_level`` and
+``perfbox.nodes.evaluate_node``), and the energy-share factor of
+``perfbox.atmosphere`` (closed form, checked against the BADA form in
+test_atmosphere.py) for the excess thrust E = m g sin γ / f.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import perfbox
+from perfbox import atmosphere as atm
+from perfbox import nodes, strategy
+from perfbox.apdb import APDB, build_apdb, default_grids, load_apdb
+from perfbox.balance import Schedule, Unknown
+from perfbox.cli import main
+from perfbox.errors import TableError
+from perfbox.nodes import Batch, SegmentKind
+from perfbox.tables import load_table
+from perfbox.units import FPM, FT, G0, KT
+
+SMALL = {
+    "altitude_ft": [5000.0, 10000.0, 20000.0, 30000.0, atm.H_TROP / FT, 40000.0],
+    "cas_kt": [250.0, 270.0, 290.0, 310.0, 330.0],
+    "climb_mach": [0.70, 0.725, 0.75, 0.775, 0.80],
+    "cruise_mach": [0.70, 0.725, 0.75, 0.775, 0.80],
+    "mass_kg": [22000.0, 26000.0, 30000.0, 34000.0],
+    "isa_dev_K": [-10.0, 0.0, 10.0],
+}
+
+
+@pytest.fixture(scope="module")
+def ac():
+    return perfbox.load_aircraft("crj700")
+
+
+@pytest.fixture(scope="module")
+def small(ac) -> APDB:
+    return build_apdb(ac, **SMALL)
+
+
+@pytest.fixture(scope="module")
+def full(ac) -> APDB:
+    """The default grids (about 186,000 trims, a second)."""
+    return build_apdb(ac)
+
+
+@pytest.fixture(scope="module")
+def saved(small, tmp_path_factory) -> Path:
+    directory = tmp_path_factory.mktemp("apdb")
+    small.save(directory)
+    return directory
+
+
+def _nodes(db: APDB, name: str) -> list[np.ndarray]:
+    sub = db.databases[name]
+    return [m.ravel() for m in np.meshgrid(*sub.axis_values, indexing="ij")]
+
+
+# ------------------------------------------------------------ at the nodes
+@pytest.mark.parametrize("name", ["climb_cas", "climb_mach"])
+def test_climb_nodes_equal_the_trim(ac, small, name) -> None:
+    h_ft, speed, mass, isa = _nodes(small, name)
+    af = ac.airframe
+    if name == "climb_cas":
+        keep = (speed <= af.vmo_kt) & (speed * KT <= atm.mach_to_cas(af.mmo, h_ft * FT,
+                                                                      isa_dev=isa))
+        looked, ok = small.climb(h_ft * FT, mass, isa, cas=speed * KT)
+        kw = {"cas_kt": speed[keep]}
+        esf = atm.energy_share_factor(h_ft[keep] * FT, cas=speed[keep] * KT, isa_dev=isa[keep])
+    else:
+        keep = (speed <= af.mmo) & (atm.mach_to_cas(speed, h_ft * FT, isa_dev=isa)
+                                    <= af.vmo_kt * KT)
+        looked, ok = small.climb(h_ft * FT, mass, isa, mach=speed)
+        kw = {"mach": speed[keep]}
+        esf = atm.energy_share_factor(h_ft[keep] * FT, mach=speed[keep], isa_dev=isa[keep])
+    assert keep.sum() > 100
+    r = perfbox.trim_climb(ac, altitude_ft=h_ft[keep], mass_kg=mass[keep], isa_dev_K=isa[keep],
+                           **kw)
+    good = r.converged & ~r.alpha_limit
+    # every trimmed node of the envelope is in the database, and only those
+    np.testing.assert_array_equal(ok[keep], good)
+    rtol = 1e-9  # the database holds the trim itself
+    excess = mass[keep] * G0 * np.sin(np.radians(r.gamma_deg)) / esf
+    np.testing.assert_allclose(looked["thrust"][keep][good], r.thrust_N[good], rtol=rtol)
+    np.testing.assert_allclose(looked["excess_thrust"][keep][good], excess[good], rtol=rtol,
+                               atol=1e-9 * r.thrust_N.max())
+    np.testing.assert_allclose(looked["sfc"][keep][good],
+                               r.fuel_flow_kgps[good] / r.thrust_N[good], rtol=rtol)
+    ff = looked["sfc"] * looked["thrust"]
+    np.testing.assert_allclose(ff[keep][good], r.fuel_flow_kgps[good], rtol=rtol)
+
+
+def test_cruise_nodes_equal_the_trim(ac, small) -> None:
+    h_ft, mach, mass, isa = _nodes(small, "cruise")
+    keep = atm.mach_to_cas(mach, h_ft * FT, isa_dev=isa) <= ac.airframe.vmo_kt * KT
+    looked, ok = small.level(h_ft * FT, mach, mass, isa)
+    r = perfbox.trim_level(ac, altitude_ft=h_ft[keep], mach=mach[keep], mass_kg=mass[keep],
+                           isa_dev_K=isa[keep])
+    good = r.converged & ~r.alpha_limit
+    np.testing.assert_array_equal(ok[keep], good)
+    np.testing.assert_allclose(looked["fuel_flow"][keep][good], r.fuel_flow_kgps[good],
+                               rtol=1e-9)
+    np.testing.assert_allclose(looked["thrust"][keep][good], r.thrust_N[good], rtol=1e-9)
+    np.testing.assert_array_equal(looked["above_mcr"][keep][good] > 0.5, r.n1_limit[good])
+    assert 0 < r.n1_limit[good].sum() < good.sum()  # the flag does flag something here
+    # the MCR thrust is the engine's at the MCR rating
+    mcr = 2 * ac.engine.thrust_rating("MCR", h_ft * FT, mach, isa)
+    np.testing.assert_allclose(looked["mcr_thrust"][ok], mcr[ok], rtol=1e-12)
+
+
+def test_nan_cells_are_counted_not_filled(full) -> None:
+    for sub in full.databases.values():
+        col = sub.columns[next(iter(sub.columns))]
+        assert int(np.isnan(col).sum()) == sub.report.nan
+        assert sub.report.cells == col.size
+    # the CAS grid reaches Mach numbers beyond the tables high up: not trimmed
+    assert full.climb_cas.report.untrimmed > 0
+    # slow, heavy and high: no trim inside the aerodynamic tables
+    assert full.cruise.report.not_converged > 0
+    looked, ok = full.level(40000.0 * FT, 0.40, 34019.0, 0.0)
+    assert not ok[0] and np.isnan(looked["fuel_flow"][0])
+
+
+def test_limits_are_the_grids_inside_the_aircraft(ac, small, full) -> None:
+    af = ac.airframe
+    lim = small.limits
+    assert lim.vmo_kt == min(SMALL["cas_kt"][-1], af.vmo_kt) == 330.0
+    assert lim.mmo == 0.80
+    assert (lim.mass_min_kg, lim.mass_max_kg) == (22000.0, 34000.0)
+    assert lim.cg_min_pct_mac == lim.cg_max_pct_mac == small.cg_pct_mac == 25.0
+    assert lim.altitude_max_ft == 40000.0 and lim.altitude_min_ft == 5000.0
+    assert lim.isa_dev_range_K == (-10.0, 10.0)
+    # the defaults span the airframe's limits and the engine tables
+    assert full.limits.vmo_kt == af.vmo_kt and full.limits.mmo == af.mmo
+    assert full.limits.altitude_max_ft == af.ceiling_ft
+    assert full.limits.isa_dev_range_K == ac.engine.isa_dev_range_K
+    assert (full.limits.mass_min_kg, full.limits.mass_max_kg) == (af.mass_min_kg, af.mass_max_kg)
+    grids = default_grids(ac)
+    assert np.max(np.diff(grids["mass_kg"])) <= 2000.0
+    assert np.any(np.isclose(grids["altitude_ft"], atm.H_TROP / FT))
+    # the default Mach nodes include every aerodynamic-table node in range
+    aero_mach = ac.aero.tables["cd_wb"].grid("mach")
+    inside = aero_mach[(aero_mach >= 0.40) & (aero_mach <= af.mmo)]
+    assert np.all(np.isclose(inside[:, None], grids["cruise_mach"][None, :]).any(axis=1))
+
+
+# ------------------------------------------------------- between the nodes
+def _random_envelope(rng, n, *, alt, speed, isa=(-20.0, 20.0)):
+    """Random points of the CRJ700.md envelope: 22-34 t."""
+    return (rng.uniform(*alt, n), rng.uniform(*speed, n), rng.uniform(22000.0, 34000.0, n),
+            rng.uniform(*isa, n))
+
+
+@pytest.mark.parametrize("name", ["climb_cas", "climb_mach"])
+def test_climb_interpolation_accuracy(ac, full, name) -> None:
+    rng = np.random.default_rng(7)
+    if name == "climb_cas":  # CRJ700.md: 5,000-37,000 ft, 250-320 KCAS, M <= 0.80
+        h_ft, cas_kt, mass, isa = _random_envelope(rng, 3000, alt=(5000, 37000),
+                                                   speed=(250, 320))
+        keep = atm.cas_to_mach(cas_kt * KT, h_ft * FT, isa_dev=isa) <= 0.80
+        h_ft, cas_kt, mass, isa = h_ft[keep], cas_kt[keep], mass[keep], isa[keep]
+        r = perfbox.trim_climb(ac, altitude_ft=h_ft, cas_kt=cas_kt, mass_kg=mass, isa_dev_K=isa)
+        looked, ok = full.climb(h_ft * FT, mass, isa, cas=cas_kt * KT)
+        esf = atm.energy_share_factor(h_ft * FT, cas=cas_kt * KT, isa_dev=isa)
+        # measured on 17,400 points: T 0.26 %, W_f 0.22 %, |dE|/T 0.53 %
+        tol = {"thrust": 3.5e-3, "fuel": 3e-3, "excess": 7e-3, "roc_fpm": 20.0}
+    else:  # above the crossover: 25,000-41,000 ft, M 0.70-0.80
+        h_ft, mach, mass, isa = _random_envelope(rng, 3000, alt=(25000, 41000),
+                                                 speed=(0.70, 0.80))
+        keep = atm.mach_to_cas(mach, h_ft * FT, isa_dev=isa) / KT <= ac.airframe.vmo_kt
+        h_ft, mach, mass, isa = h_ft[keep], mach[keep], mass[keep], isa[keep]
+        r = perfbox.trim_climb(ac, altitude_ft=h_ft, mach=mach, mass_kg=mass, isa_dev_K=isa)
+        looked, ok = full.climb(h_ft * FT, mass, isa, mach=mach)
+        esf = atm.energy_share_factor(h_ft * FT, mach=mach, isa_dev=isa)
+        # measured on 20,000 points: T 0.024 %, W_f 0.043 %, |dE|/T 0.19 %
+        tol = {"thrust": 5e-4, "fuel": 7e-4, "excess": 3e-3, "roc_fpm": 12.0}
+    assert np.all(r.converged & ~r.alpha_limit) and np.all(ok)
+    excess = mass * G0 * np.sin(np.radians(r.gamma_deg)) / esf
+    assert np.max(np.abs(looked["thrust"] / r.thrust_N - 1)) < tol["thrust"]
+    assert np.max(np.abs(looked["sfc"] * looked["thrust"] / r.fuel_flow_kgps - 1)) < tol["fuel"]
+    error = np.abs(looked["excess_thrust"] - excess)
+    assert np.max(error / r.thrust_N) < tol["excess"]
+    ratio = atm.pressure_altitude_rate_ratio(h_ft * FT, isa_dev=isa)
+    roc_error = error * esf / (mass * G0) * r.tas_kt * KT * ratio / FPM
+    assert np.max(roc_error) < tol["roc_fpm"]
+    assert np.max(roc_error) > 0.5  # between nodes the database is not the trim
+
+
+def test_cruise_interpolation_accuracy(ac, full) -> None:
+    rng = np.random.default_rng(8)
+    h_ft, mach, mass, isa = _random_envelope(rng, 3000, alt=(25000, 41000), speed=(0.70, 0.82))
+    keep = atm.mach_to_cas(mach, h_ft * FT, isa_dev=isa) / KT <= ac.airframe.vmo_kt
+    h_ft, mach, mass, isa = h_ft[keep], mach[keep], mass[keep], isa[keep]
+    r = perfbox.trim_level(ac, altitude_ft=h_ft, mach=mach, mass_kg=mass, isa_dev_K=isa)
+    looked, ok = full.level(h_ft * FT, mach, mass, isa)
+    assert np.all(r.converged & ~r.alpha_limit) and np.all(ok)
+    within = ~r.n1_limit
+    # measured on 19,750 points (within MCR): W_f 0.31 %, T 0.21 %, mean W_f 0.10 %
+    assert np.max(np.abs(looked["fuel_flow"] / r.fuel_flow_kgps - 1)[within]) < 4e-3
+    assert np.max(np.abs(looked["thrust"] / r.thrust_N - 1)) < 3e-3
+    # the MCR limit: required against MCR thrust, wrong only within the interpolation
+    # error of the boundary (12 of 19,750 measured; the interpolated 0/1 flag: 136)
+    limited = looked["thrust"] > looked["mcr_thrust"]
+    assert np.sum(limited != r.n1_limit) <= 0.005 * r.n1_limit.size
+
+
+# --------------------------------------------------------------- evaluator
+def _batch(n: int, rng, *, gradient: float = 0.0, cg: float = 25.0) -> Batch:
+    return Batch(
+        isa_dev=rng.uniform(-15.0, 15.0, n), cg_pct_mac=np.full(n, cg),
+        wind_tail_kt=rng.uniform(-30.0, 30.0, n), wind_gradient_kt_per_ft=np.full(n, gradient),
+        wind_cross_kt=rng.uniform(0.0, 20.0, n),
+        strategy=strategy.strategy_codes(np.full(n, "fixed", dtype=object)),
+        cost_index_kg_min=np.zeros(n), t=np.zeros(n), x=np.zeros(n), h=np.zeros(n),
+        mass=rng.uniform(22000.0, 34000.0, n), cas=np.zeros(n))
+
+
+@pytest.mark.parametrize("gradient", [0.0, 0.004])
+@pytest.mark.parametrize("schedule", ["cas", "mach", "mixed"])
+def test_climb_node_matches_the_trim_node(ac, full, schedule, gradient) -> None:
+    rng = np.random.default_rng(3)
+    n = 200
+    batch = _batch(n, rng, gradient=gradient)
+    idx = np.arange(n)
+    on_mach = {"cas": np.zeros(n, bool), "mach": np.ones(n, bool),
+               "mixed": rng.random(n) < 0.5}[schedule]
+    h = np.where(on_mach, rng.uniform(29000, 39000, n), rng.uniform(5000, 29000, n)) * FT
+    speed = np.where(on_mach, rng.uniform(0.72, 0.78, n), rng.uniform(250, 320, n) * KT)
+    c = nodes.schedule_condition(batch, idx, h, batch.mass, speed, on_mach)
+    sched = {"cas": Schedule.CAS, "mach": Schedule.MACH, "mixed": on_mach}[schedule]
+    ref = nodes.evaluate_node(ac, batch, idx, SegmentKind.CLIMB, c, schedule=sched)
+    node = full.evaluate_node(None, batch, idx, SegmentKind.CLIMB, c, schedule=sched)
+    assert ref.state.converged.all() and node.state.converged.all()
+    assert node.state.unknown is Unknown.GAMMA
+    # within the interpolation error of the excess thrust (20 fpm above)
+    np.testing.assert_allclose(node.roc_p / FPM, ref.roc_p / FPM, atol=20.0)
+    np.testing.assert_allclose(node.wf, ref.wf, rtol=3.5e-3)
+    np.testing.assert_allclose(node.gs, ref.gs, rtol=1e-4)
+    np.testing.assert_allclose(node.state.wind_factor, ref.state.wind_factor, rtol=1e-12)
+    np.testing.assert_allclose(node.state.speed_factor, ref.state.speed_factor, rtol=1e-12)
+    np.testing.assert_array_equal(node.cas, c["cas"])
+    assert np.all(node.twist_deg == strategy.TWIST_REF_DEG)
+
+
+def test_wind_gradient_enters_equation_one(ac, small) -> None:
+    """At a database node the climb angle solves E = m g sin γ (1 + f + f_w cos γ) exactly."""
+    rng = np.random.default_rng(4)
+    batch = _batch(1, rng, gradient=0.01)
+    batch.isa_dev[:] = 0.0
+    batch.mass[:] = 30000.0
+    idx = np.arange(1)
+    c = nodes.flight_condition(batch, idx, np.array([20000.0 * FT]), batch.mass,
+                               cas=np.array([290.0 * KT]))
+    node = small.evaluate_node(None, batch, idx, SegmentKind.CLIMB, c, schedule=Schedule.CAS)
+    s = node.state
+    looked, _ = small.climb(c["altitude"], c["mass"], c["isa_dev"], cas=c["cas"])
+    lhs = s.mass * G0 * np.sin(s.gamma) * (1 + s.speed_factor + s.wind_factor * np.cos(s.gamma))
+    np.testing.assert_allclose(lhs, looked["excess_thrust"], rtol=1e-12)
+    assert s.wind_factor[0] > 0.05
+    # against the trim at the same node (the database's E is a still-air trim's)
+    ref = nodes.evaluate_node(ac, batch, idx, SegmentKind.CLIMB, c, schedule=Schedule.CAS)
+    assert node.roc_p[0] == pytest.approx(ref.roc_p[0], rel=2e-3)
+
+
+@pytest.mark.parametrize("law", ["vs", "dvdt"])
+def test_accel_node_matches_the_trim_node(ac, full, law) -> None:
+    rng = np.random.default_rng(5)
+    n = 200
+    batch = _batch(n, rng)
+    idx = np.arange(n)
+    h = rng.uniform(8000, 15000, n) * FT
+    c = nodes.flight_condition(batch, idx, h, batch.mass, cas=rng.uniform(250, 300, n) * KT)
+    kw = ({"vs": np.full(n, 1000 * FPM)} if law == "vs"
+          else {"dvdt": np.full(n, 1.0 * KT)})
+    ref = nodes.evaluate_node(ac, batch, idx, SegmentKind.ACCEL, c, **kw)
+    node = full.evaluate_node(None, batch, idx, SegmentKind.ACCEL, c, **kw)
+    assert ref.state.converged.all() and node.state.converged.all()
+    assert node.state.unknown is ref.state.unknown
+    np.testing.assert_allclose(node.wf, ref.wf, rtol=3.5e-3)
+    if law == "vs":
+        np.testing.assert_allclose(node.roc_p, 1000 * FPM, rtol=1e-12)
+        # E at the climb trim instead of the acceleration's: measured 0.011 kt/s at most
+        np.testing.assert_allclose(node.state.dvdt / KT, ref.state.dvdt / KT, atol=0.02)
+    else:
+        np.testing.assert_allclose(node.state.dvdt, 1.0 * KT)
+        np.testing.assert_allclose(node.roc_p / FPM, ref.roc_p / FPM, atol=25.0)
+
+
+def test_level_node_matches_the_trim_node(ac, full) -> None:
+    rng = np.random.default_rng(6)
+    n = 300
+    batch = _batch(n, rng)
+    idx = np.arange(n)
+    h = rng.uniform(30000, 39000, n) * FT
+    c = nodes.flight_condition(batch, idx, h, batch.mass, mach=rng.uniform(0.72, 0.80, n))
+    ref = nodes.evaluate_node(ac, batch, idx, SegmentKind.LEVEL, c)
+    node = full.evaluate_node(None, batch, idx, SegmentKind.LEVEL, c)
+    assert node.state.converged.all() and node.state.unknown is Unknown.THRUST
+    assert np.all(node.state.gamma == 0.0) and np.all(node.roc_p == 0.0)
+    within = ~ref.n1_limit
+    np.testing.assert_allclose(node.wf[within], ref.wf[within], rtol=4e-3)
+    np.testing.assert_allclose(node.gs, ref.gs, rtol=1e-12)
+    assert 0 < ref.n1_limit.sum() and np.sum(node.n1_limit != ref.n1_limit) <= 3
+
+
+def test_node_works_with_remember_and_check_trim(small) -> None:
+    rng = np.random.default_rng(9)
+    batch = _batch(4, rng)
+    batch.isa_dev[:] = 0.0
+    idx = np.arange(4)
+    # a good node, one above the database, one of another mass, one in a NaN cell
+    h = np.array([20000.0, 41000.0, 20000.0, 30000.0]) * FT
+    batch.mass[:] = [30000.0, 30000.0, 21000.0, 30000.0]
+    c = nodes.flight_condition(batch, idx, h, batch.mass, cas=np.full(4, 280.0 * KT))
+    node = small.evaluate_node(None, batch, idx, SegmentKind.CLIMB, c, schedule=Schedule.CAS)
+    np.testing.assert_array_equal(node.state.converged, [True, False, False, True])
+    assert np.all(np.isnan(node.roc_p[~node.state.converged]))
+    good = nodes.check_trim(batch, node)
+    np.testing.assert_array_equal(good, node.state.converged)
+    assert list(batch.status) == ["running", "failed", "failed", "running"]
+    assert "41000 ft" in batch.error[1]
+    nodes.remember(batch, node)
+    assert batch.x_unknown[0] == Unknown.GAMMA.value
+    assert batch.x_trim[2, 0] == node.state.gamma[0]
+    assert np.isnan(batch.x_trim[0, 0])  # no α in the database: the trim would estimate it
+
+
+def test_out_of_database_is_not_converged(small) -> None:
+    rng = np.random.default_rng(10)
+    n = 3
+    batch = _batch(n, rng, cg=25.0)
+    batch.isa_dev[:] = 0.0
+    batch.cg_pct_mac[1] = 30.0  # another CG than the database's
+    batch.isa_dev[2] = 15.0  # beyond the ΔISA grid
+    idx = np.arange(n)
+    c = nodes.flight_condition(batch, idx, np.full(n, 35000.0 * FT), np.full(n, 30000.0),
+                               mach=np.full(n, 0.76))
+    for kind in (SegmentKind.LEVEL, SegmentKind.CLIMB):
+        node = small.evaluate_node(None, batch, idx, kind, c, schedule=Schedule.MACH)
+        np.testing.assert_array_equal(node.state.converged, [True, False, False])
+        assert not node.n1_limit[1:].any()
+    # another twist than the database's
+    node = small.evaluate_node(None, batch, idx, SegmentKind.LEVEL, c,
+                               twist_deg=np.array([-2.67, -2.67, 5.0]), optimise=False)
+    assert not node.state.converged[2]
+    # a NaN cell of the CAS database: high up, the tables' Mach range ends
+    db = build_apdb("crj700", altitude_ft=[35000, 40000], cas_kt=[300, 340],
+                    climb_mach=[0.7, 0.8], cruise_mach=[0.7, 0.8], mass_kg=[25000, 30000],
+                    isa_dev_K=[0, 5])
+    assert db.climb_cas.report.untrimmed > 0
+    looked, ok = db.climb(37000 * FT, 27000.0, 2.0, cas=310 * KT)
+    assert not ok[0] and np.isnan(looked["thrust"][0])
+
+
+# ------------------------------------------------------------------- files
+def test_save_load_round_trip_is_bit_exact(small, saved) -> None:
+    loaded = load_apdb(saved)
+    assert loaded.aircraft == small.aircraft and loaded.cg_pct_mac == small.cg_pct_mac
+    assert loaded.twist_deg == small.twist_deg and loaded.limits == small.limits
+    assert loaded.provenance == small.provenance
+    assert loaded.build_time_s == small.build_time_s
+    for name, sub in small.databases.items():
+        other = loaded.databases[name]
+        assert other.report == sub.report
+        for a, b in zip(sub.axis_values, other.axis_values, strict=True):
+            assert a.tobytes() == b.tobytes()
+        for key, table in sub.tables.items():
+            assert table.values.tobytes() == other.tables[key].values.tobytes(), key
+            for a, b in zip(table.grids, other.tables[key].grids, strict=True):
+                assert a.tobytes() == b.tobytes()
+        for key in sub.columns:
+            np.testing.assert_array_equal(sub.columns[key], other.columns[key])
+    # the provenance names the aircraft, the CG, the twist and the trim
+    text = (saved / "climb_cas.csv").read_text()
+    assert "crj700" in text and "CG 25 % MAC" in text and "-2.67 deg" in text
+    assert "perfbox" in text and "trim" in text
+    assert not list(saved.glob("*.tmp"))
+
+
+def test_generic_table_loader_refuses_the_nan_cells(saved) -> None:
+    with pytest.raises(TableError):
+        load_table(saved / "climb_cas.csv",
+                   axes=["altitude_ft", "cas_kt", "mass_kg", "isa_dev_K"], output="thrust_N")
+
+
+def _corrupt(saved: Path, tmp_path: Path, file: str, old: str, new: str, count: int = 1) -> Path:
+    target = tmp_path / "db"
+    shutil.copytree(saved, target)
+    path = target / file
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, count))
+    return target
+
+
+def _first_row(saved: Path, file: str = "cruise.csv") -> str:
+    return next(line for line in (saved / file).read_text().splitlines()
+                if line and line[0].isdigit())
+
+
+@pytest.mark.parametrize("case, match", [
+    ("format", "format"),
+    ("limits_key", "unknown keys"),
+    ("limits_outside", "outside the tables' grids"),
+    ("axes", "axes"),
+    ("file_path", "file name"),
+    ("count", "counts"),
+    ("bad_number", r"line \d+, column 'thrust_N'"),
+    ("inf", r"line \d+, column 'fuel_flow_kgps'"),
+    ("nan_axis", r"line \d+, column 'mach'"),
+    ("partial_nan", r"line \d+: nan in some outputs only"),
+    ("fields", r"line \d+: 7 fields, expected 8"),
+    ("header", "header"),
+    ("duplicate", "duplicate rows at lines"),
+    ("missing_file", "does not exist"),
+    ("toml", "not valid TOML"),
+])
+def test_malformed_files_raise_table_error(saved, tmp_path, case, match) -> None:
+    row = _first_row(saved)
+    fields = row.split(",")
+    edits = {
+        "format": ("apdb.toml", "format = 1", "format = 2"),
+        "limits_key": ("apdb.toml", "mach_min =", "mach_max ="),
+        "limits_outside": ("apdb.toml", "vmo_kt = 330.0", "vmo_kt = 340.0"),
+        "axes": ("apdb.toml", '"cas_kt", "mass_kg"', '"mass_kg", "cas_kt"'),
+        "file_path": ("apdb.toml", 'file = "cruise.csv"', 'file = "../cruise.csv"'),
+        "count": ("apdb.toml", "cells = 360", "cells = 361"),
+        "bad_number": ("cruise.csv", row, ",".join([*fields[:5], "12x", *fields[6:]])),
+        "inf": ("cruise.csv", row, ",".join([*fields[:4], "inf", *fields[5:]])),
+        "nan_axis": ("cruise.csv", row, ",".join([fields[0], "nan", *fields[2:]])),
+        "partial_nan": ("cruise.csv", row, ",".join([*fields[:4], "nan", *fields[5:]])),
+        "fields": ("cruise.csv", row, ",".join(fields[:-1])),
+        "header": ("cruise.csv", "mcr_thrust_N", "mcr_thrust_lbf"),
+        "duplicate": ("cruise.csv", row, row + "\n" + row),
+        "toml": ("apdb.toml", "[limits]", "[limits"),
+    }
+    if case == "missing_file":
+        target = tmp_path / "db"
+        shutil.copytree(saved, target)
+        (target / "climb_mach.csv").unlink()
+    else:
+        target = _corrupt(saved, tmp_path, *edits[case])
+    with pytest.raises(TableError, match=match):
+        load_apdb(target)
+
+
+def test_missing_grid_point(saved, tmp_path) -> None:
+    row = _first_row(saved, "climb_mach.csv")
+    target = _corrupt(saved, tmp_path, "climb_mach.csv", row + "\n", "")
+    with pytest.raises(TableError, match="missing point"):
+        load_apdb(target)
+
+
+# --------------------------------------------------------------------- CLI
+def test_cli_build_and_show(tmp_path, capsys) -> None:
+    out = tmp_path / "apdb"
+    status = main(["apdb", "build", "--out", str(out), "--altitude-ft", "10000:30000:10000",
+                   "--cas-kt", "260,300", "--climb-mach", "0.72,0.76", "--cruise-mach",
+                   "0.72:0.78:0.03", "--mass-kg", "24000,32000", "--isa-dev-K", "0,10"])
+    assert status == 0
+    text = capsys.readouterr().out
+    assert "climb_cas: 24 points" in text and "cruise: 36 points" in text
+    db = load_apdb(out)
+    np.testing.assert_allclose(db.cruise.axis_values[1], [0.72, 0.75, 0.78])
+    assert db.limits.vmo_kt == 300.0
+    assert main(["apdb", "show", str(out)]) == 0
+    shown = capsys.readouterr().out
+    assert "cruise.fuel_flow" in shown and "limits: altitude 10000-30000 ft" in shown
+    assert main(["apdb", "show", str(tmp_path / "nowhere")]) == 2
+    assert "apdb.toml does not exist" in capsys.readouterr().err
