@@ -27,4 +27,6 @@ def test_readme_python_example_runs(monkeypatch) -> None:
     assert fixed.summary["status"] == "ok"
     # the README says min_fuel saves fuel on this flight
     assert best.summary["fuel_kg"] < fixed.summary["fuel_kg"]
+    plan = namespace["plan"]
+    assert plan.summary["status"] == "ok" and len(plan.waypoints) == 8
     assert os.path.isdir("studies")
