@@ -40,8 +40,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,6 +49,8 @@ import numpy.typing as npt
 import pandas as pd
 
 from perfbox.errors import TableError
+from perfbox.files import atomic_write_text
+from perfbox.flight_inputs import Limits
 from perfbox.grid import GridGroup
 from perfbox.tables import Table, read_toml
 from perfbox.units import FT, KT
@@ -115,10 +115,12 @@ LIMIT_KEYS = ("vmo_kt", "mmo", "mass_min_kg", "mass_max_kg", "cg_min_pct_mac", "
 
 # ------------------------------------------------------------------ limits
 @dataclass(frozen=True)
-class APDBLimits:
+class APDBLimits(Limits):
     """The envelope that predictions from an APDB alone can honour.
 
-    The grids' ranges intersected with the aircraft's limits at build time.
+    The grids' ranges intersected with the aircraft's limits at build time:
+    the fields of :class:`perfbox.flight_inputs.Limits`, which the flights
+    check, and the grids' lower ends.
 
     Parameters
     ----------
@@ -142,14 +144,6 @@ class APDBLimits:
         Lowest Mach number of the constant-Mach climb and cruise grids.
     """
 
-    vmo_kt: float
-    mmo: float
-    mass_min_kg: float
-    mass_max_kg: float
-    cg_min_pct_mac: float
-    cg_max_pct_mac: float
-    altitude_max_ft: float
-    isa_dev_range_K: tuple[float, float]
     altitude_min_ft: float = 0.0
     cas_min_kt: float = 0.0
     mach_min: float = 0.0
@@ -355,20 +349,6 @@ _COUNTS = ("cells", "untrimmed", "not_converged", "above_mcr")
 
 
 # ------------------------------------------------------------------ writing
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _numbers(values: FloatArray) -> list[str]:
     return [repr(v) for v in values.tolist()]
 
@@ -440,9 +420,9 @@ def save_apdb(db: APDB, directory: str | Path) -> Path:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     for name in NAMES:
-        _write_atomic(directory / f"{name}.csv", table_text(db, name))
+        atomic_write_text(directory / f"{name}.csv", table_text(db, name))
     path = directory / MANIFEST
-    _write_atomic(path, manifest_text(db))
+    atomic_write_text(path, manifest_text(db))
     return path
 
 

@@ -33,7 +33,6 @@ import csv
 import math
 import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +44,7 @@ import pandas as pd
 from geographiclib.geodesic import Geodesic
 
 from perfbox.errors import EnvelopeError, PerfboxError, TableError
+from perfbox.files import atomic_write_text
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -373,7 +373,7 @@ class Route:
                     f"{ident},{format_coordinate(lat, 'lat', digits=digits)},"
                     f"{format_coordinate(lon, 'lon', digits=digits)}"
                 )
-        return _atomic_write_text(Path(path), "\n".join(rows) + "\n")
+        return atomic_write_text(Path(path), "\n".join(rows) + "\n")
 
     # ----------------------------------------------------------- geometry
     @property
@@ -575,26 +575,6 @@ def _course_table(lines: Sequence[Any], cum_km: FloatArray) -> tuple[FloatArray,
     km.flags.writeable = False
     deg.flags.writeable = False
     return km, deg
-
-
-def _atomic_write_text(target: Path, text: str) -> Path:
-    """Write UTF-8 text through a temporary file in the target's folder and
-    ``os.replace``."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
 
 
 # ------------------------------------------------------------- shipped routes

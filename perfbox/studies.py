@@ -53,7 +53,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from perfbox import __version__, report
+from perfbox import __version__, files, report
 from perfbox.errors import StudyError
 from perfbox.report import Metric, compare, metrics_for, summarize
 from perfbox.sampling import (
@@ -152,7 +152,7 @@ class StudyResult:
                   for name, fig in self.figures.items()}
         text = self._html(images)
         if path is not None:
-            report.atomic_write_text(path, text)
+            files.atomic_write_text(path, text)
         return text
 
     def _html(self, images: Mapping[str, bytes]) -> str:
@@ -167,9 +167,9 @@ class StudyResult:
         images = {name: report.figure_to_png(fig, dpi=self.study.report.dpi)
                   for name, fig in self.figures.items()}
         for name, png in images.items():
-            report.atomic_write_bytes(directory / f"{name}.png", png)
-        report.atomic_write_text(directory / "report.md", self.to_markdown())
-        report.atomic_write_text(directory / "report.html", self._html(images))
+            files.atomic_write_bytes(directory / f"{name}.png", png)
+        files.atomic_write_text(directory / "report.md", self.to_markdown())
+        files.atomic_write_text(directory / "report.html", self._html(images))
 
 
 def study_metrics(study: Study) -> tuple[Metric, ...]:
@@ -478,7 +478,7 @@ def _prepare(directory: Path, study: Study, *, force: bool) -> None:
     (directory / HISTORIES).unlink(missing_ok=True)
     record = {"format": 1, "name": study.name, "content_hash": study.content_hash,
               "perfbox_version": __version__, "definition": study.definition()}
-    report.atomic_write_text(manifest, json.dumps(record, indent=2, sort_keys=True) + "\n")
+    files.atomic_write_text(manifest, json.dumps(record, indent=2, sort_keys=True) + "\n")
 
 
 # ------------------------------------------------------------------ histories, figures

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import base64
-import os
 import re
 
 import numpy as np
@@ -21,30 +20,6 @@ from perfbox.report import (
 )
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"  # PNG specification (ISO/IEC 15948), section 5.2
-
-
-# ------------------------------------------------------------------------ atomic writes
-
-def test_atomic_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
-    target = tmp_path / "sub" / "out.txt"
-    report.atomic_write_text(target, "first")
-    report.atomic_write_text(target, "second ✓")
-    assert target.read_text(encoding="utf-8") == "second ✓"
-    assert [p.name for p in target.parent.iterdir()] == ["out.txt"]
-
-
-def test_a_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
-    target = tmp_path / "out.csv"
-    report.atomic_write_text(target, "old")
-
-    def broken_replace(src, dst):
-        raise OSError("disk full")
-
-    monkeypatch.setattr(os, "replace", broken_replace)
-    with pytest.raises(OSError, match="disk full"):
-        report.atomic_write_text(target, "new")
-    assert target.read_text() == "old"
-    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
 
 
 def test_csv_round_trip_is_exact_and_keeps_empty_text(tmp_path):

@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import perfbox
     from perfbox.errors import EnvelopeError
-    from perfbox.report import atomic_write_text
+    from perfbox.files import atomic_write_text
     from perfbox.wind import load_wind
 
     profile = perfbox.FlightProfile(
