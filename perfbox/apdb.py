@@ -36,8 +36,9 @@ lookups apply the mask, so no filled value is ever returned.
 
 :meth:`APDB.evaluate_node` is the paper's Algorithms 1–3 on these lookups, a
 drop-in for :func:`perfbox.nodes.evaluate_node` (see its docstring for the
-approximations). :mod:`perfbox.apdb_io` writes and reads the database as
-tidy CSV files and a TOML manifest.
+approximations). :mod:`perfbox.apdb_tables` holds its tables, and
+:mod:`perfbox.apdb_io` writes and reads the database as tidy CSV files and a
+TOML manifest.
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox import balance, nodes
-from perfbox.apdb_io import (
+from perfbox.apdb_io import load_apdb
+from perfbox.apdb_tables import (
     AXES,
     CLIMB_CAS,
     CLIMB_MACH,
@@ -64,7 +66,6 @@ from perfbox.apdb_io import (
     APDBLimits,
     SubDatabase,
     TableReport,
-    load_apdb,
 )
 from perfbox.balance import Schedule, TrimState, Unknown
 from perfbox.errors import EnvelopeError

@@ -68,7 +68,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _file_sizes(directory: Path) -> str:
-    from perfbox.apdb_io import MANIFEST, NAMES
+    from perfbox.apdb_io import MANIFEST
+    from perfbox.apdb_tables import NAMES
 
     names = [MANIFEST, *(f"{n}.csv" for n in NAMES)]
     return ", ".join(f"{n} {(directory / n).stat().st_size / 1e3:.0f} kB" for n in names)

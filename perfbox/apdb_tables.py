@@ -1,0 +1,306 @@
+"""The tables of an APDB: its sub-databases on full grids, and its envelope.
+
+A :class:`SubDatabase` holds one sub-database of :mod:`perfbox.apdb` on its
+full grid (NaN where no trim exists) and interpolates it (:meth:`SubDatabase.lookup`
+applies the mask of the points that have a trim); :class:`APDBLimits` is the
+envelope a prediction from the database alone honours. The files are
+:mod:`perfbox.apdb_io`'s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox.errors import TableError
+from perfbox.flight_inputs import Limits
+from perfbox.grid import GridGroup
+from perfbox.tables import Table
+from perfbox.units import FT, KT
+
+if TYPE_CHECKING:
+    pass
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+CLIMB_CAS = "climb_cas"
+CLIMB_MACH = "climb_mach"
+CRUISE = "cruise"
+NAMES = (CLIMB_CAS, CLIMB_MACH, CRUISE)
+"""The sub-databases, in file order."""
+
+AXES: dict[str, tuple[str, ...]] = {
+    CLIMB_CAS: ("altitude_ft", "cas_kt", "mass_kg", "isa_dev_K"),
+    CLIMB_MACH: ("altitude_ft", "mach", "mass_kg", "isa_dev_K"),
+    CRUISE: ("altitude_ft", "mach", "mass_kg", "isa_dev_K"),
+}
+"""Axis columns of each sub-database (file units)."""
+
+OUTPUTS: dict[str, tuple[str, ...]] = {
+    CLIMB_CAS: ("thrust_N", "excess_thrust_N", "fuel_flow_kgps"),
+    CLIMB_MACH: ("thrust_N", "excess_thrust_N", "fuel_flow_kgps"),
+    CRUISE: ("fuel_flow_kgps", "thrust_N", "mcr_thrust_N", "above_mcr"),
+}
+"""Output columns stored in each file. The climb files store the MCL fuel flow;
+the SFC is derived from it as fuel_flow / thrust, exactly, at build and at load."""
+
+DESCRIPTIONS = {
+    CLIMB_CAS: "climb at constant CAS at the MCL rating, still air",
+    CLIMB_MACH: "climb at constant Mach at the MCL rating, still air",
+    CRUISE: "steady level flight (thrust for level unaccelerated flight)",
+}
+
+COLUMN_UNITS: dict[str, tuple[str, float]] = {
+    "altitude_ft": ("altitude", FT),
+    "cas_kt": ("cas", KT),
+    "mach": ("mach", 1.0),
+    "mass_kg": ("mass", 1.0),
+    "isa_dev_K": ("isa_dev", 1.0),
+    "thrust_N": ("thrust", 1.0),
+    "excess_thrust_N": ("excess_thrust", 1.0),
+    "fuel_flow_kgps": ("fuel_flow", 1.0),
+    "mcr_thrust_N": ("mcr_thrust", 1.0),
+    "above_mcr": ("above_mcr", 1.0),
+}
+"""SI name and factor to SI of every APDB column (``mass_kg`` and ``above_mcr``
+are APDB columns that the aero and engine table sets do not use)."""
+
+VALID_TOLERANCE = 1e-9
+"""A lookup is valid when the interpolated validity mask exceeds 1 − this: every
+corner of its cell with a weight above it holds a trim."""
+
+LIMIT_KEYS = ("vmo_kt", "mmo", "mass_min_kg", "mass_max_kg", "cg_min_pct_mac", "cg_max_pct_mac",
+              "altitude_min_ft", "altitude_max_ft", "isa_dev_min_K", "isa_dev_max_K",
+              "cas_min_kt", "mach_min")
+"""The keys of a manifest's ``[limits]`` (:meth:`APDBLimits.as_dict`)."""
+
+
+# ------------------------------------------------------------------ limits
+@dataclass(frozen=True)
+class APDBLimits(Limits):
+    """The envelope that predictions from an APDB alone can honour.
+
+    The grids' ranges intersected with the aircraft's limits at build time:
+    the fields of :class:`perfbox.flight_inputs.Limits`, which the flights
+    check, and the grids' lower ends.
+
+    Parameters
+    ----------
+    vmo_kt : float
+        Highest CAS [kt]: the CAS grid's top and the aircraft's Vmo.
+    mmo : float
+        Highest Mach number: the Mach grids' tops and the aircraft's Mmo.
+    mass_min_kg, mass_max_kg : float
+        Mass range [kg].
+    cg_min_pct_mac, cg_max_pct_mac : float
+        CG range [% MAC]: both the CG of the build.
+    altitude_max_ft : float
+        Highest pressure altitude [ft]: the grid's top and the aircraft's ceiling.
+    isa_dev_range_K : tuple of float
+        ΔISA range [K]: the grid's, inside the engine tables'.
+    altitude_min_ft : float
+        Lowest pressure altitude [ft] of the grids.
+    cas_min_kt : float
+        Lowest CAS [kt] of the constant-CAS grid (climbs and accelerations).
+    mach_min : float
+        Lowest Mach number of the constant-Mach climb and cruise grids.
+    """
+
+    altitude_min_ft: float = 0.0
+    cas_min_kt: float = 0.0
+    mach_min: float = 0.0
+
+    def __post_init__(self) -> None:
+        pairs = (("altitude_min_ft", self.altitude_min_ft, "altitude_max_ft",
+                  self.altitude_max_ft),
+                 ("cas_min_kt", self.cas_min_kt, "vmo_kt", self.vmo_kt),
+                 ("mach_min", self.mach_min, "mmo", self.mmo),
+                 ("mass_min_kg", self.mass_min_kg, "mass_max_kg", self.mass_max_kg),
+                 ("cg_min_pct_mac", self.cg_min_pct_mac, "cg_max_pct_mac", self.cg_max_pct_mac),
+                 ("isa_dev_min_K", self.isa_dev_range_K[0], "isa_dev_max_K",
+                  self.isa_dev_range_K[1]))
+        for lo_name, lo, hi_name, hi in pairs:
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise TableError(f"APDB limits: {lo_name} = {lo!r} and {hi_name} = {hi!r} must be "
+                                 "finite with the first not above the second")
+
+    def as_dict(self) -> dict[str, float]:
+        """The limits as flat keys with units (the manifest's ``[limits]``)."""
+        isa = {"isa_dev_min_K": self.isa_dev_range_K[0], "isa_dev_max_K": self.isa_dev_range_K[1]}
+        return {k: float(isa[k] if k in isa else getattr(self, k)) for k in LIMIT_KEYS}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, float]) -> APDBLimits:
+        """Inverse of :meth:`as_dict`."""
+        v = dict(values)
+        isa = (v.pop("isa_dev_min_K"), v.pop("isa_dev_max_K"))
+        return cls(isa_dev_range_K=isa, **v)
+
+
+# ------------------------------------------------------------ sub-database
+@dataclass(frozen=True)
+class TableReport:
+    """How a sub-database's grid was filled.
+
+    Parameters
+    ----------
+    cells : int
+        Grid points.
+    untrimmed : int
+        Points outside the Mach range of the aircraft's tables (not trimmed).
+    not_converged : int
+        Trimmed points without a converged trim inside the aerodynamic tables.
+    above_mcr : int
+        Level-flight points needing more than the MCR rating (cruise only).
+    """
+
+    cells: int
+    untrimmed: int
+    not_converged: int
+    above_mcr: int = 0
+
+    @property
+    def nan(self) -> int:
+        """Grid points without a value."""
+        return self.untrimmed + self.not_converged
+
+
+@dataclass(frozen=True, eq=False)
+class SubDatabase:
+    """One sub-database: a full grid of outputs with NaN where no trim exists.
+
+    Parameters
+    ----------
+    name : {"climb_cas", "climb_mach", "cruise"}
+    axis_values : tuple of ndarray
+        Node values of the axes :data:`AXES` ``[name]``, in the file's units
+        (ft, kt or Mach, kg, K), strictly increasing.
+    columns : dict of str to ndarray
+        The outputs :data:`OUTPUTS` ``[name]`` (SI), each of the grid's shape,
+        NaN together at the points without a trim.
+    report : TableReport
+    source : str
+        The file it was read from, or ``""``.
+    provenance : tuple of str
+        The file's ``#`` lines.
+
+    Attributes
+    ----------
+    tables : dict of str to Table
+        The outputs (``thrust, excess_thrust, fuel_flow, sfc`` or
+        ``fuel_flow, thrust, mcr_thrust, above_mcr``) and ``valid`` as
+        :class:`~perfbox.tables.Table` over the SI axes (``altitude, cas`` or
+        ``mach, mass, isa_dev``). Cells without a trim hold 0 there: use
+        :meth:`lookup`, which applies ``valid``.
+    """
+
+    name: str
+    axis_values: tuple[FloatArray, ...]
+    columns: dict[str, FloatArray]
+    report: TableReport
+    source: str = ""
+    provenance: tuple[str, ...] = ()
+    tables: dict[str, Table] = field(init=False, repr=False)
+    _group: GridGroup = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        where = f"APDB table {self.name!r}" + (f" ({self.source})" if self.source else "")
+        if self.name not in AXES:
+            raise TableError(f"{where}: unknown sub-database; expected one of {NAMES}")
+        labels = AXES[self.name]
+        if len(self.axis_values) != len(labels):
+            raise TableError(f"{where}: needs the axes {labels}")
+        values = tuple(np.array(v, dtype=float) for v in self.axis_values)
+        shape = tuple(v.size for v in values)
+        if set(self.columns) != set(OUTPUTS[self.name]):
+            raise TableError(f"{where}: outputs {sorted(self.columns)} are not "
+                             f"{list(OUTPUTS[self.name])}")
+        columns = {k: np.array(self.columns[k], dtype=float) for k in OUTPUTS[self.name]}
+        nan = None
+        for key, col in columns.items():
+            if col.shape != shape:
+                raise TableError(f"{where}: column {key!r} has the shape {col.shape}, "
+                                 f"the grid {shape}")
+            if np.any(np.isinf(col)):
+                raise TableError(f"{where}: column {key!r} holds an infinite value")
+            nan = np.isnan(col) if nan is None else nan
+            if not np.array_equal(nan, np.isnan(col)):
+                raise TableError(f"{where}: the outputs are not NaN at the same points")
+        assert nan is not None
+        if nan.all():
+            raise TableError(f"{where}: no grid point holds a trim")
+        valid = ~nan
+        si_axes = tuple(COLUMN_UNITS[label][0] for label in labels)
+        factors = tuple(COLUMN_UNITS[label][1] for label in labels)
+        grids = tuple(v * f for v, f in zip(values, factors, strict=True))
+        stored = {COLUMN_UNITS[k][0]: np.where(valid, col, 0.0) for k, col in columns.items()}
+        if "excess_thrust" in stored:
+            ratio = np.ones(shape)
+            np.divide(columns["fuel_flow_kgps"], columns["thrust_N"], out=ratio, where=valid)
+            stored["sfc"] = np.where(valid, ratio, 0.0)
+        stored["valid"] = valid.astype(float)
+        tables = {
+            key: Table(name=f"{self.name}.{key}", axes=si_axes, grids=grids, values=v,
+                       output=key, policy="nan", labels=labels, factors=factors,
+                       source=self.source, provenance=self.provenance)
+            for key, v in stored.items()
+        }
+        for array in (*values, *columns.values()):
+            array.flags.writeable = False
+        object.__setattr__(self, "axis_values", values)
+        object.__setattr__(self, "columns", columns)
+        object.__setattr__(self, "tables", tables)
+        object.__setattr__(self, "_group", GridGroup(list(tables), list(tables.values())))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Axis columns in the file's units."""
+        return AXES[self.name]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape."""
+        return tuple(v.size for v in self.axis_values)
+
+    def bounds(self) -> dict[str, tuple[float, float]]:
+        """Lowest and highest node of each axis, in the file's units."""
+        return {label: (float(v[0]), float(v[-1]))
+                for label, v in zip(self.labels, self.axis_values, strict=True)}
+
+    def lookup(self, altitude: Any, speed: Any, mass: Any, isa_dev: Any
+               ) -> tuple[dict[str, FloatArray], BoolArray]:
+        """Interpolate every output at SI points.
+
+        Parameters
+        ----------
+        altitude : array_like
+            Pressure altitude [m].
+        speed : array_like
+            CAS [m/s] (``climb_cas``) or Mach number.
+        mass : array_like
+            Mass [kg].
+        isa_dev : array_like
+            ΔISA [K].
+
+        Returns
+        -------
+        values : dict of str to ndarray
+            The outputs (flat arrays of the broadcast size), NaN outside the
+            grid and in cells touching a point without a trim.
+        ok : ndarray of bool
+            Where the values are finite.
+        """
+        arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                       for x in (altitude, speed, mass, isa_dev)))
+        coords = [np.ravel(a) for a in arrays]
+        stacked, _, inside = self._group.evaluate_stacked(coords, "clip", False)
+        names = self._group.names
+        ok = inside & (stacked[names.index("valid")] > 1.0 - VALID_TOLERANCE)
+        values = {n: np.where(ok, stacked[k], np.nan) for k, n in enumerate(names)
+                  if n != "valid"}
+        return values, ok
