@@ -387,11 +387,13 @@ def check_trim(batch: Batch, node: Node) -> npt.NDArray[np.bool_]:
     bad = ~node.state.converged
     if np.any(bad):
         s = node.state
+        outside = ~s.in_tables if s.in_tables.size == s.size else np.zeros(s.size, bool)
         for k in np.flatnonzero(bad):
+            what = "outside the model's data" if outside[k] else "no trim"
             batch.fail(
                 node.idx[k : k + 1],
                 Status.FAILED,
-                f"no trim at {s.altitude[k] / FT:.0f} ft, Mach {s.mach[k]:.3f}, "
+                f"{what} at {s.altitude[k] / FT:.0f} ft, Mach {s.mach[k]:.3f}, "
                 f"mass {s.mass[k]:.0f} kg",
             )
     return ~bad
