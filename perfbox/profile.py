@@ -254,20 +254,28 @@ def _run(
     return summary, (run.histories(frame.index) if histories else {}), run
 
 
-def _waypoints(route: Route, run: ProfileRun, row: int) -> pd.DataFrame:
-    """The waypoint table of scenario ``row`` (NaN at waypoints it did not reach)."""
+def _waypoints(route: Route, run: ProfileRun, rows: IntArray, index: pd.Index) -> pd.DataFrame:
+    """The waypoint rows of the scenarios ``rows`` (NaN at waypoints not reached).
+
+    One row per scenario and waypoint, scenario by scenario in route order; the
+    column ``scenario`` holds the scenario's label from ``index``.
+    """
     assert run.passages is not None
     values = run.passages.values
     wp = route.waypoints
-    t = values["t"][row]
-    fuel = values["fuel"][row]
-    ci = run.batch.cost_index_kg_min[row]
+    m = len(wp)
+    t = values["t"][rows].ravel()
+    fuel = values["fuel"][rows].ravel()
+    ci = np.repeat(run.batch.cost_index_kg_min[rows], m)
     return pd.DataFrame({
-        "ident": wp["ident"].to_numpy(), "lat_deg": wp["lat_deg"].to_numpy(),
-        "lon_deg": wp["lon_deg"].to_numpy(), "distance_km": wp["distance_km"].to_numpy(),
-        "t_s": t, "fuel_kg": fuel, "mass_kg": values["mass"][row],
-        "altitude_ft": values["h"][row] / FT, "cost_kg": fuel + ci * t / MINUTE,
-    }, columns=list(WAYPOINT_COLUMNS))
+        "scenario": np.repeat(np.asarray(index)[rows], m),
+        "ident": np.tile(wp["ident"].to_numpy(), rows.size),
+        "lat_deg": np.tile(wp["lat_deg"].to_numpy(), rows.size),
+        "lon_deg": np.tile(wp["lon_deg"].to_numpy(), rows.size),
+        "distance_km": np.tile(wp["distance_km"].to_numpy(), rows.size),
+        "t_s": t, "fuel_kg": fuel, "mass_kg": values["mass"][rows].ravel(),
+        "altitude_ft": values["h"][rows].ravel() / FT, "cost_kg": fuel + ci * t / MINUTE,
+    }, columns=["scenario", *WAYPOINT_COLUMNS])
 
 
 def fly(
@@ -351,7 +359,8 @@ def fly(
         raise EnvelopeError(checked[2][0])
     summary, histories, run = _run(model, frame, steps, histories=True, route=route,
                                    wind=wind_model, checked=checked)
-    waypoints = None if route is None else _waypoints(route, run, 0)
+    waypoints = (None if route is None else
+                 _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
     return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile,
                         waypoints=waypoints)
 
@@ -368,7 +377,8 @@ def fly_batch(
     cruise_step_nmi: float = 25.0,
     residual_roc_fpm: float = 300.0,
     histories: bool = False,
-) -> pd.DataFrame | tuple[pd.DataFrame, dict[Any, pd.DataFrame]]:
+    waypoints: bool = False,
+) -> pd.DataFrame | tuple[Any, ...]:
     """Fly many scenarios in lockstep.
 
     Parameters
@@ -389,21 +399,35 @@ def fly_batch(
         As :func:`fly`.
     histories : bool
         Also return each scenario's time history.
+    waypoints : bool
+        Also return, along a ``route``, the waypoint table of every scenario:
+        one row per scenario and waypoint, the columns ``scenario`` (its
+        index label) and :data:`WAYPOINT_COLUMNS`.
 
     Returns
     -------
-    DataFrame or (DataFrame, dict)
+    DataFrame, or a tuple of it and the extras asked for
         The summaries (:data:`SUMMARY_COLUMNS`, and :data:`ROUTE_COLUMNS`
         along a route) indexed like ``scenarios``; a scenario outside the
         envelope is ``failed`` with the reason in ``error``, and the others
-        are unaffected. With ``histories``, also a dict from the scenario's
-        index to its history.
+        are unaffected. With ``histories``, ``(summary, histories)`` where
+        ``histories`` maps the scenario's index to its history; with
+        ``waypoints``, the waypoint table follows: ``(summary, waypoints)`` or
+        ``(summary, histories, waypoints)``.
     """
     model = _model(aircraft)
     if "mass_kg" not in scenarios:
         raise EnvelopeError("scenarios need a mass_kg column")
+    if waypoints and route is None:
+        raise EnvelopeError("waypoints=True needs a route")
     steps = _steps(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
     frame, wind_model = _prepare(scenarios, route, wind)
-    summary, hist, _ = _run(model, frame, steps, histories=histories, route=route,
-                            wind=wind_model)
-    return (summary, hist) if histories else summary
+    summary, hist, run = _run(model, frame, steps, histories=histories, route=route,
+                              wind=wind_model)
+    out: list[Any] = [summary]
+    if histories:
+        out.append(hist)
+    if waypoints:
+        assert route is not None
+        out.append(_waypoints(route, run, np.arange(len(frame)), frame.index))
+    return out[0] if len(out) == 1 else tuple(out)

@@ -182,13 +182,18 @@ def test_fly_batch_along_a_route_equals_fly(ac, route) -> None:
                       speed_kt=(15.0, 45.0, 85.0))
     frame = pd.DataFrame({"mass_kg": [26000.0, 32000.0], "isa_dev_K": [0.0, 10.0],
                           "cruise_alt_ft": [33000.0, 37000.0], "cost_index_kg_min": [5.0, 30.0]})
-    out = perfbox.fly_batch(ac, frame, route=route, wind=wind)
+    out, table = perfbox.fly_batch(ac, frame, route=route, wind=wind, waypoints=True)
+    assert list(table.columns[:2]) == ["scenario", "ident"] and len(table) == 2 * 8
     for k, row in frame.iterrows():
         profile = perfbox.FlightProfile(cruise_alt_ft=row.cruise_alt_ft)
         one = perfbox.fly(ac, profile, mass_kg=row.mass_kg, isa_dev_K=row.isa_dev_K,
                           cost_index_kg_min=row.cost_index_kg_min, route=route, wind=wind)
         for key in ("time_s", "fuel_kg", "cost_kg", "toc_distance_km", "toc_lat_deg"):
             assert out.loc[k, key] == pytest.approx(one.summary[key], rel=1e-10), key
+        mine = table[table["scenario"] == k].drop(columns="scenario").reset_index(drop=True)
+        assert list(mine["ident"]) == list(one.waypoints["ident"])
+        for key in ("t_s", "fuel_kg", "altitude_ft", "cost_kg"):
+            assert np.allclose(mine[key], one.waypoints[key], rtol=1e-10, atol=1e-9), key
 
 
 def test_route_and_wind_errors(ac, route) -> None:
@@ -203,6 +208,8 @@ def test_route_and_wind_errors(ac, route) -> None:
     frame = pd.DataFrame({"mass_kg": [M0], "wind_tail_kt": [10.0]})
     with pytest.raises(EnvelopeError, match="wind once"):
         perfbox.fly_batch(ac, frame, wind=Wind(tail_kt=5.0))
+    with pytest.raises(EnvelopeError, match="needs a route"):
+        perfbox.fly_batch(ac, frame, waypoints=True)
 
 
 def test_linear_wind_model_equals_the_wind_columns(ac) -> None:
