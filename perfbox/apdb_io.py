@@ -36,7 +36,6 @@ to a temporary file in the directory and moved into place
 from __future__ import annotations
 
 import io
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,7 +56,7 @@ from perfbox.apdb_tables import (
 )
 from perfbox.errors import TableError
 from perfbox.files import atomic_write_text
-from perfbox.tables import read_toml
+from perfbox.tables import read_toml, toml_value
 
 if TYPE_CHECKING:
     from perfbox.apdb import APDB
@@ -101,20 +100,6 @@ def table_text(db: APDB, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else repr(value)
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")
-
-
 def manifest_text(db: APDB) -> str:
     """The TOML text of the manifest."""
     from perfbox import __version__
@@ -124,16 +109,17 @@ def manifest_text(db: APDB) -> str:
     head = {"format": FORMAT, "aircraft": db.aircraft, "cg_pct_mac": db.cg_pct_mac,
             "twist_deg": db.twist_deg, "build_time_s": db.build_time_s,
             "perfbox_version": __version__, "provenance": list(db.provenance)}
-    lines += [f"{k} = {_toml_value(v)}" for k, v in head.items()]
+    lines += [f"{k} = {toml_value(v, allow_nan=True)}" for k, v in head.items()]
     lines += ["", "[limits]"]
-    lines += [f"{k} = {_toml_value(float(v))}" for k, v in db.limits.as_dict().items()]
+    limits = db.limits.as_dict()
+    lines += [f"{k} = {toml_value(float(v), allow_nan=True)}" for k, v in limits.items()]
     for name, sub in db.databases.items():
         r = sub.report
         entry = {"file": f"{name}.csv", "axes": list(AXES[name]), "outputs": list(OUTPUTS[name]),
                  "description": DESCRIPTIONS[name], "cells": r.cells, "untrimmed": r.untrimmed,
                  "not_converged": r.not_converged, "above_mcr": r.above_mcr}
         lines += ["", f"[tables.{name}]"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in entry.items()]
+        lines += [f"{k} = {toml_value(v, allow_nan=True)}" for k, v in entry.items()]
     return "\n".join(lines) + "\n"
 
 

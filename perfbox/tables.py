@@ -615,6 +615,33 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise TableError(f"manifest {path} is not valid TOML: {exc}") from None
 
 
+def toml_value(value: Any, *, allow_nan: bool = False) -> str:
+    """A bool, int, float, str or list of them written as a TOML value.
+
+    Floats keep Python's shortest round-trip form (−0.0 written as 0.0); NaN
+    is written as TOML's ``nan`` only with ``allow_nan``, otherwise refused
+    like an infinity.
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if allow_nan and value != value:
+            return "nan"
+        if not np.isfinite(value):
+            raise ValueError(f"cannot write the non-finite number {value} to TOML")
+        return repr(value + 0.0)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        for char, code in (("\n", "\\n"), ("\r", "\\r"), ("\t", "\\t")):
+            escaped = escaped.replace(char, code)
+        return f'"{escaped}"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v, allow_nan=allow_nan) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
 def load_manifest(
     path: str | Path, *, policy: Policy = "raise"
 ) -> tuple[dict[str, Table], dict[str, Any]]:

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox.tables import toml_value
+
 FloatArray = npt.NDArray[np.float64]
 
 AXIS_FORMAT = "%.10g"
@@ -92,23 +94,6 @@ def write_table(
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if not np.isfinite(value):
-            raise ValueError(f"cannot write the non-finite number {value} to TOML")
-        return repr(value + 0.0)
-    if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{escaped}"'
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
-
-
 def write_manifest(
     path: Path,
     comments: Sequence[str],
@@ -132,10 +117,10 @@ def write_manifest(
     for name, entries in sections.items():
         lines.append("")
         lines.append(f"[{name}]")
-        lines.extend(f"{key} = {_toml_value(value)}" for key, value in entries.items())
+        lines.extend(f"{key} = {toml_value(value)}" for key, value in entries.items())
     for name, entry in tables.items():
         lines.append("")
         lines.append(f"[tables.{name}]")
-        lines.extend(f"{key} = {_toml_value(value)}" for key, value in entry.items())
+        lines.extend(f"{key} = {toml_value(value)}" for key, value in entry.items())
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
