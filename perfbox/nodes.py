@@ -187,10 +187,16 @@ def wind_at(batch: Batch, idx: IntArray, altitude: FloatArray
 
 
 def ground_speed(batch: Batch, idx: IntArray, state: TrimState) -> FloatArray:
-    """Ground speed sqrt((V cos γ)² − W_c²) + W(h) [m/s]."""
+    """Ground speed sqrt((V cos γ)² − W_c²) + W(h) [m/s].
+
+    NaN where the crosswind is at least the horizontal airspeed (no ground
+    track can be held), which :func:`check_trim` turns into a failure.
+    """
     along = state.tas * np.cos(state.gamma)
     tail, cross, _ = wind_at(batch, idx, state.altitude)
-    return np.sqrt(np.maximum(along**2 - cross**2, 0.0)) + tail
+    square = along**2 - cross**2
+    with np.errstate(invalid="ignore"):
+        return np.where(square > 0.0, np.sqrt(square), np.nan) + tail
 
 
 def _speed_factor(schedule: Schedule | npt.NDArray[np.bool_], c: dict[str, FloatArray]
@@ -383,12 +389,21 @@ def remember(batch: Batch, node: Node) -> None:
 
 
 def check_trim(batch: Batch, node: Node) -> npt.NDArray[np.bool_]:
-    """Fail the scenarios whose trim did not converge; return the mask of good ones."""
+    """Fail the scenarios whose trim did not converge, or whose ground speed is not
+    positive (a headwind or crosswind at least the airspeed); return the mask of good ones."""
     bad = ~node.state.converged
-    if np.any(bad):
+    stalled = ~bad & ~(node.gs > 0.0)
+    if np.any(stalled):
+        s = node.state
+        for k in np.flatnonzero(stalled):
+            batch.fail(node.idx[k : k + 1], Status.FAILED,
+                       f"ground speed not positive at {s.altitude[k] / FT:.0f} ft: the wind "
+                       f"(headwind or crosswind) is at least the airspeed {s.tas[k] / KT:.0f} kt")
+        bad = bad | stalled
+    if np.any(bad & ~stalled):
         s = node.state
         outside = ~s.in_tables if s.in_tables.size == s.size else np.zeros(s.size, bool)
-        for k in np.flatnonzero(bad):
+        for k in np.flatnonzero(bad & ~stalled):
             what = "outside the model's data" if outside[k] else "no trim"
             batch.fail(
                 node.idx[k : k + 1],

@@ -160,7 +160,7 @@ def climb_step(
         cm = schedule_condition(batch, i, hm, mass[k] - wf * dt_half, speed[k], on_mach[k])
         mid = evaluate(aircraft, batch, i, SegmentKind.CLIMB, cm, schedule=on_mach[k],
                             twist_deg=node.twist_deg[k], optimise=False)
-        ok = mid.state.converged & (mid.roc_p > 0.0)
+        ok = mid.state.converged & (mid.roc_p > 0.0) & (mid.gs > 0.0)
         roc = np.where(ok, mid.roc_p, roc)
         gs = np.where(ok, mid.gs, gs)
         wf = np.where(ok, mid.wf, wf)
@@ -232,7 +232,7 @@ def accel_step(
                             vs=None if vs is None else vs[k],
                             dvdt=None if dvdt is None else dvdt[k],
                             twist_deg=node.twist_deg[k], optimise=False)
-        ok = mid.state.converged & (mid.state.dvdt > 0.0)
+        ok = mid.state.converged & (mid.state.dvdt > 0.0) & (mid.gs > 0.0)
         rv = np.where(ok, mid.state.dvdt, rv)
         rh = np.where(ok, mid.roc_p, rh)
         gs = np.where(ok, mid.gs, gs)
@@ -285,10 +285,6 @@ def level_step(
         return finished
     k = np.flatnonzero(go)
     i = idx[k]
-    headwind = node.gs[k] <= 0.0
-    if np.any(headwind):
-        batch.fail(i[headwind], Status.FAILED, "ground speed not positive (headwind)")
-        k, i = k[~headwind], i[~headwind]
     dx = np.minimum(steps.level, end[k] - batch.x[i])
     gs, wf = node.gs[k], node.wf[k]
     if steps.integrator is Integrator.MIDPOINT:

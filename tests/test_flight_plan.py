@@ -220,3 +220,19 @@ def test_linear_wind_model_equals_the_wind_columns(ac) -> None:
                                            wind_cross_kt=15.0))
     assert a.loc[0, "time_s"] == b.loc[0, "time_s"]
     assert a.loc[0, "fuel_kg"] == b.loc[0, "fuel_kg"]
+
+
+def test_a_wind_stronger_than_the_airspeed_fails_that_scenario_only(ac, equator) -> None:
+    # a 400 kt wind from the north at every level: no ground track can be held
+    # eastbound; the failure names the cause and leaves the other scenario alone
+    gale = WindVector(altitude_ft=(0.0, 45000.0), direction_deg=(0.0, 0.0),
+                      speed_kt=(400.0, 400.0))
+    out = perfbox.fly_batch(ac, pd.DataFrame({"mass_kg": [M0]}), route=equator, wind=gale)
+    assert out.loc[0, "status"] == "failed"
+    assert "ground speed not positive" in out.loc[0, "error"]
+    assert "crosswind" in out.loc[0, "error"]
+    calm = perfbox.fly_batch(ac, pd.DataFrame({"mass_kg": [M0, M0],
+                                               "wind_cross_kt": [0.0, 0.0],
+                                               "wind_tail_kt": [0.0, -600.0]}))
+    assert list(calm["status"]) == ["ok", "failed"]
+    assert np.isfinite(calm.loc[0, "fuel_kg"])
