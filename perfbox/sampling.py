@@ -1,13 +1,17 @@
-"""Study definitions: the study file schema, its validation and the scenario sampler.
+"""Study files: their parsing and validation, and the scenario sampler.
+
+The definition they produce (:class:`Study` and its parts) is in
+:mod:`perfbox.study_spec`.
 
 A study (TOML file or the same structure as a dict; studies/README.md has the
 full description) has the sections ``[study]`` (``name, description, aircraft,
 kind = "climb"|"cruise"|"climb_cruise", seed, n_scenarios, strategies,
 reference``), ``[run]`` (``integrator, climb_step_ft, accel_step_s,
-cruise_step_nmi, chunk_size``), ``[report]`` (``example_scenario,
-max_bar_scenarios, dpi``) and ``[scenario]``, which gives each scenario field
-(:data:`SCENARIO_FIELDS`: the ``FlightProfile`` fields, ``mass_kg`` or
-``mass_lb``, ``isa_dev_K, cg_pct_mac, cost_index_kg_min`` and the wind) as
+cruise_step_nmi, chunk_size`` and the flight plan's ``route, wind_file``),
+``[report]`` (``example_scenario, max_bar_scenarios, dpi``) and
+``[scenario]``, which gives each scenario field (:data:`SCENARIO_FIELDS`: the
+``FlightProfile`` fields, ``mass_kg`` or ``mass_lb``, ``isa_dev_K, cg_pct_mac,
+cost_index_kg_min`` and the wind) as
 
 - a constant: ``start_alt_ft = 5000``;
 - a grid: ``mach = [0.72, 0.75]`` or ``cruise_alt_ft = {start = 30000, stop =
@@ -29,12 +33,9 @@ limited to ±30 K. TOML files are parsed as data only.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
-from enum import StrEnum
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -42,216 +43,28 @@ import numpy as np
 import pandas as pd
 
 from perfbox.errors import StudyError
+from perfbox.study_spec import (
+    DISTRIBUTION_KEYS,
+    FLIGHT_FIELDS,
+    INTEGRATORS,
+    MAX_SCENARIOS,
+    PROFILE_FIELDS,
+    SCENARIO_FIELDS,
+    STRATEGIES,
+    STUDY_KEYS,
+    TOP_KEYS,
+    EnvelopeLimits,
+    FieldSpec,
+    ReportOptions,
+    RunOptions,
+    Study,
+    StudyKind,
+)
 from perfbox.units import LB
 
-STRATEGIES = ("fixed", "min_time", "max_distance", "min_fuel", "min_cost")
-"""Winglet strategy names understood by ``fly_batch``."""
-
-PROFILE_FIELDS = (
-    "start_alt_ft", "cas1_kt", "accel_alt_ft", "cas2_kt", "mach", "cruise_alt_ft",
-    "accel_vs_fpm", "cruise_distance_km", "total_distance_km",
-)
-FLIGHT_FIELDS = (
-    *PROFILE_FIELDS, "mass_kg", "isa_dev_K", "cg_pct_mac", "cost_index_kg_min",
-    "wind_tail_kt", "wind_gradient_kt_per_ft", "wind_cross_kt",
-)
-"""Scenario columns passed to ``fly_batch`` (besides ``strategy``)."""
-SCENARIO_FIELDS = (*FLIGHT_FIELDS, "mass_lb")
-"""Fields a study's ``[scenario]`` section may give."""
-
-INTEGRATORS = ("euler", "midpoint")
-"""Integration schemes of the segment integrators (DESIGN §4.6: Euler, midpoint/RK2)."""
-ISA_DEV_LIMIT_K = 30.0
-"""Largest |ΔISA| covered by the shipped engine tables [K]."""
-WIND_LIMIT_KT = 250.0
-"""Sanity bound on a wind component [kt]."""
-WIND_GRADIENT_LIMIT_KT_PER_FT = 0.01
-"""Sanity bound on the wind gradient [kt/ft] (400 kt over 40,000 ft)."""
-MAX_SCENARIOS = 10_000_000
-"""Largest number of scenarios a study may define."""
-
-_TOP_KEYS = ("study", "run", "report", "scenario")
-_STUDY_KEYS = ("name", "description", "aircraft", "kind", "seed", "n_scenarios",
-               "strategies", "reference")
-_DISTRIBUTION_KEYS = {
-    "uniform": ("distribution", "low", "high"),
-    "normal": ("distribution", "mean", "std", "low", "high"),
-    "choice": ("distribution", "values", "p"),
-}
-
-
-class StudyKind(StrEnum):
-    """What a study compares."""
-
-    CLIMB = "climb"
-    CRUISE = "cruise"
-    CLIMB_CRUISE = "climb_cruise"
-
-
-@dataclass(frozen=True)
-class EnvelopeLimits:
-    """The envelope a study's scenario values must lie in."""
-
-    mass_min_kg: float = 19_051.0
-    mass_max_kg: float = 34_019.0
-    cg_min_pct_mac: float = 10.0
-    cg_max_pct_mac: float = 35.0
-    vmo_kt: float = 335.0
-    mmo: float = 0.85
-    ceiling_ft: float = 41_000.0
-    isa_dev_max_K: float = ISA_DEV_LIMIT_K
-    source: str = "CRJ700 public figures (no airframe loaded)"
-
-    @classmethod
-    def from_airframe(cls, airframe: Any) -> EnvelopeLimits:
-        """Take the limits from an ``Airframe`` (``perfbox.aircraft``)."""
-        return cls(
-            mass_min_kg=float(airframe.mass_min_kg), mass_max_kg=float(airframe.mass_max_kg),
-            cg_min_pct_mac=float(airframe.cg_min_pct_mac),
-            cg_max_pct_mac=float(airframe.cg_max_pct_mac),
-            vmo_kt=float(airframe.vmo_kt), mmo=float(airframe.mmo),
-            ceiling_ft=float(airframe.ceiling_ft),
-            source=f"airframe {getattr(airframe, 'name', '?')!s}",
-        )
-
-    def bounds(self) -> dict[str, tuple[float, float, bool, str]]:
-        """Return ``field -> (low, high, low_open, unit)`` (high is always inclusive)."""
-        inf = math.inf
-        return {
-            "start_alt_ft": (0.0, self.ceiling_ft, False, "ft"),
-            "cas1_kt": (0.0, self.vmo_kt, True, "kt"),
-            "accel_alt_ft": (0.0, self.ceiling_ft, False, "ft"),
-            "cas2_kt": (0.0, self.vmo_kt, True, "kt"),
-            "mach": (0.0, self.mmo, True, ""),
-            "cruise_alt_ft": (0.0, self.ceiling_ft, True, "ft"),
-            "accel_vs_fpm": (0.0, inf, True, "ft/min"),
-            "cruise_distance_km": (0.0, inf, False, "km"),
-            "total_distance_km": (0.0, inf, True, "km"),
-            "mass_kg": (self.mass_min_kg, self.mass_max_kg, False, "kg"),
-            "mass_lb": (self.mass_min_kg / LB, self.mass_max_kg / LB, False, "lb"),
-            "isa_dev_K": (-self.isa_dev_max_K, self.isa_dev_max_K, False, "K"),
-            "cg_pct_mac": (self.cg_min_pct_mac, self.cg_max_pct_mac, False, "% MAC"),
-            "cost_index_kg_min": (0.0, inf, False, "kg/min"),
-            "wind_tail_kt": (-WIND_LIMIT_KT, WIND_LIMIT_KT, False, "kt"),
-            "wind_gradient_kt_per_ft": (-WIND_GRADIENT_LIMIT_KT_PER_FT,
-                                        WIND_GRADIENT_LIMIT_KT_PER_FT, False, "kt/ft"),
-            "wind_cross_kt": (-WIND_LIMIT_KT, WIND_LIMIT_KT, False, "kt"),
-        }
-
-
-@dataclass(frozen=True)
-class FieldSpec:
-    """How one scenario field is given: constant, grid or distribution."""
-
-    name: str
-    kind: str  # "constant" | "grid" | "uniform" | "normal" | "choice"
-    values: tuple[float, ...] = ()
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = None
-    p: tuple[float, ...] | None = None
-    range_form: bool = False  # grid given as {start, stop, step}
-
-    @property
-    def is_grid(self) -> bool:
-        return self.kind == "grid"
-
-    @property
-    def is_random(self) -> bool:
-        return self.kind in _DISTRIBUTION_KEYS
-
-    def extremes(self) -> list[tuple[str, float]]:
-        """Return ``(dotted key, value)`` pairs that bound what this spec can produce."""
-        key = f"scenario.{self.name}"
-        if self.kind == "constant":
-            return [(key, self.values[0])]
-        if self.kind == "grid":
-            if self.range_form:
-                return [(f"{key}.start", self.values[0]), (f"{key}.stop", self.values[-1])]
-            return [(f"{key}[{i}]", v) for i, v in enumerate(self.values)]
-        if self.kind == "choice":
-            return [(f"{key}.values[{i}]", v) for i, v in enumerate(self.values)]
-        pairs = [(f"{key}.{side}", v) for side, v in (("low", self.low), ("high", self.high))
-                 if v is not None]
-        if self.kind == "normal":
-            pairs.append((f"{key}.mean", float(self.mean)))  # type: ignore[arg-type]
-        return pairs
-
-    def definition(self) -> dict[str, Any]:
-        """Return the spec as plain data (used for the content hash)."""
-        return {k: v for k, v in asdict(self).items() if k != "name" and v is not None}
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """Options passed to ``fly_batch`` and the chunk size of a run."""
-
-    integrator: str = "euler"
-    climb_step_ft: float = 1000.0
-    accel_step_s: float = 2.0
-    cruise_step_nmi: float = 25.0
-    chunk_size: int = 100
-
-
-@dataclass(frozen=True)
-class ReportOptions:
-    """Presentation options of a study report."""
-
-    example_scenario: int = 0
-    max_bar_scenarios: int = 100
-    dpi: int = 110
-
-
-@dataclass(frozen=True)
-class Study:
-    """A validated study definition (see the module docstring for the file schema)."""
-
-    name: str
-    description: str
-    aircraft: str
-    kind: StudyKind
-    seed: int
-    n_scenarios: int
-    strategies: tuple[str, ...]
-    reference: str
-    run: RunOptions
-    report: ReportOptions
-    fields: tuple[FieldSpec, ...]
-    limits: EnvelopeLimits
-    source: Path | None = None
-
-    @property
-    def grid_size(self) -> int:
-        """Number of grid points (product of the grid fields' sizes)."""
-        return math.prod(len(f.values) for f in self.fields if f.is_grid)
-
-    @property
-    def total_scenarios(self) -> int:
-        """Number of scenarios the study defines (before ``max_scenarios``)."""
-        return self.grid_size * self.n_scenarios
-
-    def field(self, name: str) -> FieldSpec | None:
-        """Return the spec of a scenario field, or None when it is not given."""
-        return next((f for f in self.fields if f.name == name), None)
-
-    def definition(self) -> dict[str, Any]:
-        """Return what determines the flights, as plain data (hashed for resume)."""
-        run = self.run
-        return {
-            "aircraft": self.aircraft, "seed": self.seed, "n_scenarios": self.n_scenarios,
-            "strategies": list(self.strategies),
-            "run": {"integrator": run.integrator, "climb_step_ft": run.climb_step_ft,
-                    "accel_step_s": run.accel_step_s, "cruise_step_nmi": run.cruise_step_nmi},
-            "scenario": {f.name: f.definition() for f in self.fields},
-        }
-
-    @property
-    def content_hash(self) -> str:
-        """SHA-256 of :meth:`definition` (name, description, kind, reference,
-        chunk size and report options change no flight and are left out)."""
-        text = json.dumps(self.definition(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+__all__ = ["FLIGHT_FIELDS", "PROFILE_FIELDS", "SCENARIO_FIELDS", "STRATEGIES", "EnvelopeLimits",
+           "FieldSpec", "ReportOptions", "RunOptions", "Study", "StudyKind", "check_envelope",
+           "parse_study", "sample_scenarios"]
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -354,8 +167,8 @@ def _field_spec(name: str, value: Any) -> FieldSpec:
         raise _fail(key, f"expected a number, a list or a table, got {value!r} "
                     f"({_type_name(value)})")
     if "distribution" in value:
-        dist = _string(value["distribution"], f"{key}.distribution", tuple(_DISTRIBUTION_KEYS))
-        _check_keys(value, key, _DISTRIBUTION_KEYS[dist])
+        dist = _string(value["distribution"], f"{key}.distribution", tuple(DISTRIBUTION_KEYS))
+        _check_keys(value, key, DISTRIBUTION_KEYS[dist])
         if dist == "choice":
             if "values" not in value:
                 raise _fail(f"{key}.values", "missing (required by a choice)")
@@ -403,9 +216,9 @@ def _probabilities(value: Any, count: int, key: str) -> tuple[float, ...]:
 
 def _parse(raw: Mapping[str, Any], *, default_name: str, source: Path | None,
            limits: EnvelopeLimits, envelope: bool = True) -> Study:
-    _check_keys(_table(raw, "(top level)"), "", _TOP_KEYS, ("study", "scenario"))
+    _check_keys(_table(raw, "(top level)"), "", TOP_KEYS, ("study", "scenario"))
     head = _table(raw["study"], "study")
-    _check_keys(head, "study", _STUDY_KEYS, ("kind", "strategies"))
+    _check_keys(head, "study", STUDY_KEYS, ("kind", "strategies"))
     name = _string(head.get("name", default_name), "study.name")
     description = _string(head.get("description", ""), "study.description")
     aircraft = _string(head.get("aircraft", "crj700"), "study.aircraft")
@@ -421,7 +234,8 @@ def _parse(raw: Mapping[str, Any], *, default_name: str, source: Path | None,
     run = _options(raw, "run", RunOptions(), {
         "integrator": lambda v, k: _string(v, k, INTEGRATORS),
         "climb_step_ft": _positive, "accel_step_s": _positive, "cruise_step_nmi": _positive,
-        "chunk_size": lambda v, k: _integer(v, k, minimum=1)})
+        "chunk_size": lambda v, k: _integer(v, k, minimum=1),
+        "route": lambda v, k: _string(v, k), "wind_file": lambda v, k: _string(v, k)})
     report = _options(raw, "report", ReportOptions(), {
         "example_scenario": lambda v, k: _integer(v, k, minimum=0),
         "max_bar_scenarios": lambda v, k: _integer(v, k, minimum=1),
@@ -483,9 +297,38 @@ def _check_structure(study: Study) -> None:
         if total is not None:
             raise _fail("scenario.total_distance_km", "is not allowed in a study of kind "
                         "'climb' (use kind 'climb_cruise')")
-    elif total is None and (cruise is None or min(v for _, v in cruise.extremes()) <= 0.0):
+    if study.run.route:
+        if study.kind is StudyKind.CLIMB:
+            raise _fail("run.route", "needs a study of kind 'cruise' or 'climb_cruise' (the "
+                        "cruise ends at the route's last waypoint)")
+        if total is not None:
+            raise _fail("scenario.total_distance_km", "is set by run.route (the route's "
+                        "length); leave it out")
+    elif study.kind is not StudyKind.CLIMB and total is None and (
+            cruise is None or min(v for _, v in cruise.extremes()) <= 0.0):
         raise _fail("scenario.cruise_distance_km", f"a study of kind {study.kind.value!r} "
                     "needs cruise_distance_km > 0 or a total_distance_km")
+    _check_files(study)
+
+
+def _check_files(study: Study) -> None:
+    """Read the route and wind files once, so that a bad one fails the study check."""
+    from perfbox.route import Route
+    from perfbox.wind import load_wind
+
+    for option, read in (("route", Route.from_csv), ("wind_file", load_wind)):
+        path = study.file(option)
+        if path is None:
+            continue
+        if not path.is_file():
+            raise _fail(f"run.{option}", f"{getattr(study.run, option)!r}: no file {path}")
+        try:
+            model = read(path)
+        except ValueError as exc:
+            raise _fail(f"run.{option}", str(exc)) from exc
+        if option == "wind_file" and model.needs_course and not study.run.route:
+            raise _fail("run.wind_file", "a wind given as a vector (direction_deg, speed_kt) "
+                        "needs run.route to resolve it against the track")
 
 
 def check_envelope(study: Study) -> None:

@@ -302,7 +302,8 @@ def run_study(study: str | Path | Mapping[str, Any] | Study, *, out: str | Path 
     fly_batch : callable, optional
         The flight function (default :func:`perfbox.profile.fly_batch`), called as
         ``fly_batch(aircraft, scenarios, *, integrator, climb_step_ft, accel_step_s,
-        cruise_step_nmi[, histories=True])``.
+        cruise_step_nmi[, route, wind][, histories=True])`` (``route`` and ``wind``
+        when the study's ``[run]`` names them).
     max_scenarios : int, optional
         Run only the first N scenarios of the study.
     aircraft : Aircraft, optional
@@ -370,8 +371,19 @@ def _flight_frame(runs: pd.DataFrame) -> pd.DataFrame:
 
 def _options(study: Study) -> dict[str, Any]:
     run = study.run
-    return {"integrator": run.integrator, "climb_step_ft": run.climb_step_ft,
-            "accel_step_s": run.accel_step_s, "cruise_step_nmi": run.cruise_step_nmi}
+    options: dict[str, Any] = {
+        "integrator": run.integrator, "climb_step_ft": run.climb_step_ft,
+        "accel_step_s": run.accel_step_s, "cruise_step_nmi": run.cruise_step_nmi}
+    route, wind = study.file("route"), study.file("wind_file")
+    if route is not None:
+        from perfbox.route import Route
+
+        options["route"] = Route.from_csv(route)
+    if wind is not None:
+        from perfbox.wind import load_wind
+
+        options["wind"] = load_wind(wind)
+    return options
 
 
 def _call(fly: FlyBatch, aircraft: Any, runs: pd.DataFrame, study: Study) -> pd.DataFrame:

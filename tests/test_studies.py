@@ -136,7 +136,8 @@ def run(raw, **kwargs):
 def test_shipped_studies_load_with_their_sizes():
     folder = data_dir("studies")
     sizes = {"winglet_climb_50": (50, 3, "climb"), "cruise_grid": (4 * 6 * 3, 2, "cruise"),
-             "climb_cruise_900km": (20, 5, "climb_cruise")}
+             "climb_cruise_900km": (20, 5, "climb_cruise"),
+             "cyul_kdca_cost": (30, 3, "climb_cruise")}
     for name, (n, n_strategies, kind) in sizes.items():
         study = load_study(folder / f"{name}.toml", aircraft=AIRCRAFT)
         assert (study.total_scenarios, len(study.strategies), study.kind.value) == (
@@ -564,6 +565,71 @@ def test_cli_runs_a_tiny_study_with_the_real_engine(tmp_path, capsys):
     # fixed twist beyond 0.1 % (the candidate twists include the reference one).
     assert (results.loc[results["strategy"] == "min_time", "delta_time_pct"] < 0.1).all()
     assert "data:image/png;base64," in (out / "report.html").read_text()
+
+
+# ------------------------------------------------------------------ flight-plan studies
+
+def route_study(tmp_path, **run_keys) -> dict:
+    """A climb-cruise study along the shipped CYUL-KDCA route."""
+    raw = small_study(kind="climb_cruise", n_scenarios=2)
+    raw["run"].update({"route": "cyul_kdca", **run_keys})
+    return raw
+
+
+def test_a_route_study_flies_the_route_in_its_wind(tmp_path):
+    pytest.importorskip("perfbox.profile")
+    from perfbox.profile import fly_batch
+    from perfbox.route import builtin_route
+
+    wind = tmp_path / "wind.csv"
+    wind.write_text("altitude_ft,direction_deg,speed_kt\n0,250,10\n40000,280,80\n")
+    raw = route_study(tmp_path, wind_file=str(wind))
+    calls = []
+
+    def spy(aircraft, scenarios, **options):
+        calls.append(options)
+        return fly_batch(aircraft, scenarios, **options)
+
+    result = run_study(raw, fly_batch=spy)
+    length = builtin_route("cyul_kdca").length_km
+    assert (result.results["status"] == "ok").all()
+    np.testing.assert_allclose(result.results["distance_km"], length, rtol=1e-12)
+    assert all(c["route"].length_km == length and c["wind"].needs_course for c in calls)
+
+
+def test_a_route_study_hashes_the_files_by_content(tmp_path):
+    route = data_dir("studies") / "routes" / "cyul_kdca.csv"
+    copy_path = tmp_path / "plan.csv"
+    copy_path.write_text(route.read_text())
+    by_name = load_study(route_study(tmp_path), aircraft=AIRCRAFT)
+    by_path = load_study(route_study(tmp_path, route=str(copy_path)), aircraft=AIRCRAFT)
+    assert by_name.content_hash == by_path.content_hash  # same waypoints, same flights
+    copy_path.write_text(route.read_text().replace("N38°51.13", "N38°51.20"))
+    moved = load_study(route_study(tmp_path, route=str(copy_path)), aircraft=AIRCRAFT)
+    assert moved.content_hash != by_name.content_hash
+
+
+@pytest.mark.parametrize(("case", "key"), [
+    ("climb kind", "run.route"),
+    ("total distance", "scenario.total_distance_km"),
+    ("unknown route", "run.route"),
+    ("vector wind, no route", "run.wind_file"),
+])
+def test_route_study_errors_name_the_key(tmp_path, case, key):
+    raw = route_study(tmp_path)
+    if case == "climb kind":
+        raw["study"]["kind"] = "climb"
+    elif case == "total distance":
+        raw["scenario"]["total_distance_km"] = 500
+    elif case == "unknown route":
+        raw["run"]["route"] = "nowhere"
+    else:
+        wind = tmp_path / "vector.csv"
+        wind.write_text("altitude_ft,direction_deg,speed_kt\n0,270,20\n40000,270,60\n")
+        raw["run"].update(route="", wind_file=str(wind))
+        raw["scenario"]["cruise_distance_km"] = 300
+    with pytest.raises(StudyError, match=key.replace(".", r"\.")):
+        load_study(raw, aircraft=AIRCRAFT)
 
 
 def test_cli_help_lists_the_run_command(capsys):
