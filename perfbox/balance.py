@@ -117,6 +117,13 @@ class TrimState:
         return TrimState(**values)
 
     @property
+    def solution(self) -> FloatArray:
+        """The solved unknowns (α, δ_stab, the third unknown), shape (3, n)."""
+        third = {Unknown.GAMMA: self.gamma, Unknown.DVDT: self.dvdt,
+                 Unknown.THRUST: self.thrust}[self.unknown]
+        return np.stack((self.alpha, self.dstab, third))
+
+    @property
     def roc(self) -> FloatArray:
         """Geometric rate of climb V sin γ [m/s]."""
         return self.tas * np.sin(self.gamma)

@@ -339,7 +339,7 @@ def evaluate_node(
         twist = np.array(twist_deg, dtype=float, copy=True)
         twist[choose] = best
         c["twist_deg"] = twist
-        x_warm = np.stack((state.alpha, state.dstab, _third(state)))
+        x_warm = state.solution
         state = _with_twist(state, twist)
         balance.solve(aircraft, state, x0=x_warm)
     n1_limit = _finish(aircraft, kind, state)
@@ -372,18 +372,10 @@ def _with_twist(state: TrimState, twist_deg: FloatArray) -> TrimState:
     )
 
 
-def _third(state: TrimState) -> FloatArray:
-    if state.unknown is Unknown.GAMMA:
-        return state.gamma
-    if state.unknown is Unknown.DVDT:
-        return state.dvdt
-    return state.thrust
-
-
 def remember(batch: Batch, node: Node) -> None:
     """Keep a node's trim as the warm start and twist of its scenarios."""
     s = node.state
-    batch.x_trim[:, node.idx] = np.stack((s.alpha, s.dstab, _third(s)))
+    batch.x_trim[:, node.idx] = s.solution
     batch.x_unknown[node.idx] = s.unknown.value
     batch.twist_deg[node.idx] = node.twist_deg
 

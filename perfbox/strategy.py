@@ -184,7 +184,7 @@ class _Candidates:
         self.ci = cost_index_kg_min
         self.gs0 = ground_speed
         m = state.size
-        self.x0 = np.stack((state.alpha, state.dstab, _third(state)))
+        self.x0 = state.solution
         problem = Problem(aircraft, state)
         self.r0, self.jac = problem.fun_jac(self.x0, np.arange(m))
         self.ratio = atm.pressure_altitude_rate_ratio(state.altitude, isa_dev=state.isa_dev)
@@ -223,14 +223,6 @@ class _Candidates:
         value = objective(self.kind, s.unknown, self.code[:, None], roc_p=roc_p, dvdt=dvdt,
                           gs=gs, wf=wf, cost_index_kg_min=self.ci[:, None])
         return np.where(np.isfinite(value), value, np.inf)
-
-
-def _third(state: TrimState) -> FloatArray:
-    if state.unknown is Unknown.GAMMA:
-        return state.gamma
-    if state.unknown is Unknown.DVDT:
-        return state.dvdt
-    return state.thrust
 
 
 def optimise_twist(
