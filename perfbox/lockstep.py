@@ -27,7 +27,7 @@ import pandas as pd
 from perfbox import atmosphere as atm
 from perfbox.balance import Schedule
 from perfbox.nodes import Batch, Evaluator, SegmentKind, Status, evaluate_node, flight_condition
-from perfbox.segments import COLUMNS, Recorder, Steps, accel_step, climb_step, level_step
+from perfbox.segments import Recorder, Steps, accel_step, climb_step, level_step
 from perfbox.units import FPM, FT, KT
 
 if TYPE_CHECKING:
@@ -334,19 +334,4 @@ class ProfileRun:
         return pd.DataFrame(data, index=index)
 
     def histories(self, index: pd.Index) -> dict[Any, pd.DataFrame]:
-        chunks = self.recorder.chunks
-        if not chunks:
-            return {key: pd.DataFrame(columns=[*COLUMNS, "segment"]) for key in index}
-        ids = np.concatenate([c[0] for c in chunks])
-        rows = np.concatenate([c[1] for c in chunks])
-        labels = np.concatenate([c[2] for c in chunks])
-        order = np.argsort(ids, kind="stable")
-        ids, rows, labels = ids[order], rows[order], labels[order]
-        bounds = np.searchsorted(ids, np.arange(self.batch.size + 1))
-        out = {}
-        for k, key in enumerate(index):
-            lo, hi = bounds[k], bounds[k + 1]
-            frame = pd.DataFrame(rows[lo:hi], columns=list(COLUMNS))
-            frame["segment"] = labels[lo:hi]
-            out[key] = frame
-        return out
+        return dict(zip(index, self.recorder.frames(self.batch.size), strict=True))

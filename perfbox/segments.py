@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
 
 from perfbox import atmosphere as atm
 from perfbox import strategy as strat
@@ -99,6 +100,25 @@ class Recorder:
         ), axis=1)
         labels = np.broadcast_to(np.asarray(label, dtype=object), i.shape).copy()
         self.chunks.append((i.copy(), rows, labels))
+
+    def frames(self, n: int) -> list[pd.DataFrame]:
+        """The history of each of ``n`` scenarios, rows in recording order
+        (:data:`COLUMNS` and ``segment``; empty for a scenario without rows)."""
+        if not self.chunks:
+            return [pd.DataFrame(columns=[*COLUMNS, "segment"]) for _ in range(n)]
+        ids = np.concatenate([c[0] for c in self.chunks])
+        rows = np.concatenate([c[1] for c in self.chunks])
+        labels = np.concatenate([c[2] for c in self.chunks])
+        order = np.argsort(ids, kind="stable")
+        ids, rows, labels = ids[order], rows[order], labels[order]
+        bounds = np.searchsorted(ids, np.arange(n + 1))
+        out = []
+        for k in range(n):
+            lo, hi = bounds[k], bounds[k + 1]
+            frame = pd.DataFrame(rows[lo:hi], columns=list(COLUMNS))
+            frame["segment"] = labels[lo:hi]
+            out.append(frame)
+        return out
 
 
 # ------------------------------------------------------------ step rules
@@ -322,18 +342,8 @@ def _broadcast(**values: object) -> dict[str, FloatArray]:
 
 
 def _outputs(batch: Batch, recorder: Recorder) -> tuple[list, dict[str, FloatArray]]:
-    import pandas as pd
-
-    histories = []
-    if recorder.enabled and recorder.chunks:
-        ids = np.concatenate([c[0] for c in recorder.chunks])
-        rows = np.concatenate([c[1] for c in recorder.chunks])
-        labels = np.concatenate([c[2] for c in recorder.chunks])
-        for k in range(batch.size):
-            sel = ids == k
-            frame = pd.DataFrame(rows[sel], columns=list(COLUMNS))
-            frame["segment"] = labels[sel]
-            histories.append(frame)
+    histories = (recorder.frames(batch.size) if recorder.enabled and recorder.chunks
+                 else [])
     summary = {
         "time_s": batch.t, "distance_km": batch.x / 1000.0, "fuel_kg": batch.fuel,
         "final_mass_kg": batch.mass, "final_altitude_ft": batch.h / FT,
