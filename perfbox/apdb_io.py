@@ -56,7 +56,7 @@ from perfbox.apdb_tables import (
 )
 from perfbox.errors import TableError
 from perfbox.files import atomic_write_text
-from perfbox.tables import read_toml, toml_value
+from perfbox.tables import read_commented_lines, read_toml, toml_value
 
 if TYPE_CHECKING:
     from perfbox.apdb import APDB
@@ -176,19 +176,7 @@ def read_grid_csv(path: Path, axes: tuple[str, ...], outputs: tuple[str, ...]
     provenance : tuple of str
         The ``#`` lines.
     """
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TableError(f"APDB table file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TableError(f"APDB table file {path} cannot be read: {exc}") from None
-    lines = text.splitlines()
-    n_comment = 0
-    while n_comment < len(lines) and (lines[n_comment].startswith("#")
-                                      or not lines[n_comment].strip()):
-        n_comment += 1
-    provenance = tuple(line.lstrip("#").strip() for line in lines[:n_comment]
-                       if line.startswith("#"))
+    lines, n_comment, provenance = read_commented_lines(path, "APDB table file")
     if n_comment == len(lines):
         raise TableError(f"APDB table file {path} has no header line")
     header = [h.strip() for h in lines[n_comment].split(",")]

@@ -428,6 +428,31 @@ def _corner_sum(terms: FloatArray) -> FloatArray:
 
 
 # ---------------------------------------------------------------- loading
+def read_commented_lines(path: Path, what: str) -> tuple[list[str], int, tuple[str, ...]]:
+    """The lines of a text file, how many lead with ``#`` comments or blanks, and
+    the comments' text (the provenance).
+
+    ``what`` names the file in the :class:`TableError` raised when it is missing
+    or unreadable ("table file", "APDB table file", ...).
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TableError(f"{what} {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TableError(f"{what} {path} cannot be read: {exc}") from None
+    lines = text.splitlines()
+    n_comment = 0
+    while n_comment < len(lines) and (
+        lines[n_comment].startswith("#") or not lines[n_comment].strip()
+    ):
+        n_comment += 1
+    provenance = tuple(
+        line.lstrip("#").strip() for line in lines[:n_comment] if line.startswith("#")
+    )
+    return lines, n_comment, provenance
+
+
 def _read_csv(path: Path) -> tuple[pd.DataFrame, tuple[str, ...], int]:
     """Read a tidy CSV; return the frame, the provenance lines and the header line number.
 
@@ -438,21 +463,7 @@ def _read_csv(path: Path) -> tuple[pd.DataFrame, tuple[str, ...], int]:
     key = path.resolve()
     if cache is not None and key in cache:
         return cache[key]
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TableError(f"table file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TableError(f"table file {path} cannot be read: {exc}") from None
-    lines = text.splitlines()
-    n_comment = 0
-    while n_comment < len(lines) and (
-        lines[n_comment].startswith("#") or not lines[n_comment].strip()
-    ):
-        n_comment += 1
-    provenance = tuple(
-        line.lstrip("#").strip() for line in lines[:n_comment] if line.startswith("#")
-    )
+    lines, n_comment, provenance = read_commented_lines(path, "table file")
     if n_comment == len(lines):
         raise TableError(f"table file {path} has no header line and no data")
     body = "\n".join(lines[n_comment:])
