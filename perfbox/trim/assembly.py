@@ -30,6 +30,7 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.aircraft.configuration import Configuration
 from perfbox.errors import EnvelopeError
+from perfbox.trim import kernel
 from perfbox.trim.balance import TOLERANCE, Method, Problem, TrimInputs, Unknown
 from perfbox.trim.configured import trim_configuration
 from perfbox.trim.solver import newton_batch, scipy_solve
@@ -357,8 +358,11 @@ def _newton(problem: Problem, x0: FloatArray, method: Method, fallback: bool
         x, residual, converged = scipy_solve(problem.fun, x0, points, tol=TOLERANCE)
         problem.evaluate(x, points, jacobian=False)
         return x, residual, converged, np.zeros(n, dtype=int)
-    sol = newton_batch(problem.fun_jac, x0, max_step=problem.max_step(), tol=TOLERANCE,
-                       fun=problem.fun)
+    if kernel.applies(problem):  # the compiled kernel (the ``fast`` extra)
+        sol = kernel.newton(problem, x0, problem.max_step(), tol=TOLERANCE)
+    else:
+        sol = newton_batch(problem.fun_jac, x0, max_step=problem.max_step(), tol=TOLERANCE,
+                           fun=problem.fun)
     x, residual, converged = sol.x, sol.residual, sol.converged
     failed = np.flatnonzero(~converged)
     if fallback and failed.size:

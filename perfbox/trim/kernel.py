@@ -1,0 +1,706 @@
+"""A compiled per-point trim solver (the optional ``fast`` extra, numba).
+
+:func:`perfbox.trim.solver.newton_batch` solves a batch of trims with numpy: every
+iteration is a few hundred array operations on the active points, so for the trim's
+small systems the cost is mostly the operations' own overhead. This module does the
+same damped Newton iteration one point at a time in code that numba compiles: the
+same start, step limit (the whole step scaled), up to four step halvings while the
+largest scaled residual does not fall, the same tolerance on every scaled residual,
+the same iteration limit, and a singular Jacobian leaves the point unconverged. The
+residuals and the analytic Jacobian are those of
+:meth:`perfbox.trim.balance.Problem.evaluate` for the clean aircraft (no
+configuration) with γ, dV/dt or the thrust as the third unknown, the table lookups
+those of :class:`perfbox.tables.grid.GridGroup` under the ``"clip"`` policy and the
+winglet increments those of
+:meth:`perfbox.aircraft.winglet.correction.WingletFit.delta_at`. The numpy path stays
+the reference: everything else (the speedbrake unknown, a configuration, the scipy
+method and the scipy fallback of the points that do not converge) is solved by it.
+
+Which path solves is a process-wide choice (:func:`set_kernel`, else the environment
+variable ``PERFBOX_KERNEL``): ``"auto"`` (the default) takes numba when it can be
+imported, ``"numpy"`` never does, ``"numba"`` insists on it. numba is imported, and
+the kernel compiled (or loaded from numba's cache beside this file), on the first
+solve that uses it, never by ``import perfbox``.
+
+The per-point functions below are plain Python until :func:`_compiled` hands them to
+numba; each works on one point, so every point's result is independent of its batch.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import weakref
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.winglet.correction import TwistTerms, WingletFit
+from perfbox.errors import PerfboxError
+from perfbox.trim.balance import Unknown
+from perfbox.trim.solver import BatchSolution
+from perfbox.units import DEG
+
+if TYPE_CHECKING:
+    from perfbox.trim.balance import Problem
+
+FloatArray = npt.NDArray[np.float64]
+
+KERNELS = ("auto", "numpy", "numba")
+"""The choices of :func:`set_kernel` and of ``PERFBOX_KERNEL``."""
+
+ENVIRONMENT = "PERFBOX_KERNEL"
+"""The environment variable that chooses the kernel when :func:`set_kernel` has not."""
+
+_UNKNOWN_CODE = {Unknown.GAMMA: 0, Unknown.DVDT: 1, Unknown.THRUST: 2}
+"""The third unknowns the kernel solves for, by their code in the compiled functions."""
+
+_chosen: str | None = None  # the choice of set_kernel (None: the environment's or "auto")
+
+
+# ------------------------------------------------------------------ the choice
+def numba_available() -> bool:
+    """Whether numba can be imported (found without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _checked(name: object, what: str) -> str:
+    if not isinstance(name, str) or name.strip().lower() not in KERNELS:
+        raise PerfboxError(f"{what} = {name!r} is not one of {KERNELS}")
+    name = name.strip().lower()
+    if name == "numba" and not numba_available():
+        raise PerfboxError(f"{what} = 'numba' needs the numba package, which is not installed "
+                           "(pip install 'perfbox[fast]'), or choose 'numpy' or 'auto'")
+    return name
+
+
+def set_kernel(name: str | None) -> str:
+    """Choose the trim solver for the whole process.
+
+    Parameters
+    ----------
+    name : {"auto", "numpy", "numba"} or None
+        ``"auto"``: the compiled kernel when numba is installed, else numpy;
+        ``"numpy"``: always the numpy reference path; ``"numba"``: the compiled kernel
+        (an error when numba is not installed). None: back to the environment variable
+        ``PERFBOX_KERNEL`` (``"auto"`` when it is unset).
+
+    Returns
+    -------
+    str
+        The kernel now in use, ``"numpy"`` or ``"numba"``.
+
+    Raises
+    ------
+    PerfboxError
+        An unknown name, or ``"numba"`` without numba.
+    """
+    global _chosen
+    _chosen = None if name is None else _checked(name, "kernel")
+    return kernel_name()
+
+
+def kernel_name() -> str:
+    """The kernel in use, ``"numpy"`` or ``"numba"`` (see :func:`set_kernel`).
+
+    Raises
+    ------
+    PerfboxError
+        ``PERFBOX_KERNEL`` names an unknown kernel, or ``numba`` without numba.
+    """
+    name = _chosen
+    if name is None:
+        name = _checked(os.environ.get(ENVIRONMENT, "auto") or "auto", ENVIRONMENT)
+    if name == "auto":
+        return "numba" if numba_available() else "numpy"
+    return name
+
+
+def applies(problem: Problem) -> bool:
+    """Whether the compiled kernel is in use and solves this problem.
+
+    It solves the clean aircraft (no configuration) of an :class:`AeroModel` with γ,
+    dV/dt or the thrust as the third unknown, at the baseline twist or with the winglet
+    terms of a :class:`WingletFit`, whose tail tables resolve into slices at δ_elev = 0.
+    """
+    s = problem.s
+    if s.config is not None or s.unknown not in _UNKNOWN_CODE:
+        return False
+    aero = problem.ac.aero
+    if not isinstance(aero, AeroModel):
+        return False
+    if problem.twist_terms is None:
+        if s.twist_deg is not None:  # a correction without twist terms: numpy's delta
+            return False
+    elif not (isinstance(aero.winglet, WingletFit) and isinstance(problem.twist_terms,
+                                                                 TwistTerms)):
+        return False
+    if _tables(aero) is None:
+        return False
+    return kernel_name() == "numba"
+
+
+# ------------------------------------------------------------------ the inputs
+_TABLES: weakref.WeakKeyDictionary[AeroModel, FloatArray | None] = weakref.WeakKeyDictionary()
+
+_ORDER = ("cl_wb", "cd_wb", "cm_wb", "downwash", "cl_ht", "cd_ht")
+"""The tables of the kernel, by their number in :func:`_tables`."""
+
+HEADER = 8
+"""Numbers per table at the head of :func:`_tables`' array."""
+
+
+def _tables(aero: AeroModel) -> FloatArray | None:
+    """The six 2-D tables of the kernel in one array (a compiled call passes it at the
+    cost of one reference).
+
+    Table ``t`` of :data:`_ORDER` is described by the numbers ``HEADER t`` ...
+    ``HEADER t + 6``: where its first grid starts and its length, where its second grid
+    starts and its length, where its values start (row-major over the two grids), and
+    the inverse spacing of each grid (0 where the grid is not uniform: the same test as
+    :class:`~perfbox.tables.grid.GridGroup`'s), and 1 where the table has the grids of
+    the one before it and is looked up at the same point (the wing-body tables at (α, M),
+    the tail tables at (α_ht, M)), else 0. The wing-body tables over (α, M) as they
+    are; the tail tables as the model's slices at δ_elev = 0
+    (:meth:`AeroModel._tail_groups`). None when the tail tables do not resolve into 2-D
+    slices there.
+    """
+    if aero in _TABLES:
+        return _TABLES[aero]
+    groups = list(aero._wb_groups) + list(aero._tail_groups(np.asarray(0.0)))
+    packed = None
+    if all(len(group.grids) == 2 for group in groups):
+        found: dict[str, tuple[Any, ...]] = {}
+        for group in groups:
+            g0, g1 = (np.asarray(g, dtype=float) for g in group.grids)
+            inv_h = [(g.size - 1) / (g[-1] - g[0]) if uniform and g.size > 2 else 0.0
+                     for g, uniform in zip((g0, g1), group.uniform, strict=True)]
+            for name, column in zip(group.names, group.columns, strict=True):
+                found[name] = (g0, g1, np.asarray(column, dtype=float), *inv_h)
+        head = np.zeros(HEADER * len(_ORDER))
+        parts = [head]
+        start = head.size
+        for t, name in enumerate(_ORDER):
+            g0, g1, values, inv_h0, inv_h1 = found[name]
+            before = found[_ORDER[t - 1]]
+            same = t not in (0, 4) and np.array_equal(g0, before[0]) and np.array_equal(
+                g1, before[1]) and (inv_h0, inv_h1) == before[3:]
+            head[HEADER * t:HEADER * (t + 1)] = (start, g0.size, start + g0.size, g1.size,
+                                                 start + g0.size + g1.size, inv_h0, inv_h1,
+                                                 float(same))
+            parts += [g0, g1, values]
+            start += g0.size + g1.size + values.size
+        packed = np.concatenate(parts)
+    _TABLES[aero] = packed
+    return packed
+
+
+# rows of the per-point inputs
+MACH, CG, WEIGHT, QS, QSC, MASS, KV1, KW, THRUST, GAMMA, MOMENT, INERTIA = range(12)
+
+
+def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float,
+           max_iter: int = 40) -> BatchSolution:
+    """Solve a problem with the compiled kernel (where :func:`applies`).
+
+    Parameters
+    ----------
+    problem : Problem
+        The trims; its ``in_range`` is set at each point's solution.
+    x0 : ndarray, shape (3, n)
+        Initial unknowns.
+    max_step : ndarray, shape (3,)
+        Largest change of each unknown in one iteration.
+    tol : float
+        Convergence tolerance on every scaled residual.
+    max_iter : int
+        Iteration limit.
+
+    Returns
+    -------
+    BatchSolution
+        As :func:`perfbox.trim.solver.newton_batch` returns it.
+    """
+    s = problem.s
+    aero = problem.ac.aero
+    tables = _tables(aero)
+    assert tables is not None
+    n = s.size
+    zeros = np.zeros(n)
+    data = np.stack([s.mach, s.cg_pct_mac, problem.weight, problem.qs, problem.qsc, s.mass,
+                     problem.kv1, s.wind_factor, s.thrust, s.gamma,
+                     zeros if problem.moment is None else problem.moment,
+                     zeros if problem.inertia is None else problem.inertia]).astype(float)
+    af = aero.airframe
+    constants = np.array([problem.phi, problem.d_t, aero._k, aero._kx, aero._kz,
+                          aero._incidence, af.x_ref_pct_mac], dtype=float)
+    terms = problem.twist_terms
+    if terms is None:
+        g, alpha_range, twist = np.zeros((1, 3, 1)), (0.0, 0.0), False
+    else:
+        assert isinstance(aero.winglet, WingletFit)
+        g = np.array(terms.g, dtype=float, order="C")
+        if terms.nan is not None:  # NaN terms give NaN increments, as delta_at's mask
+            g[:, :, np.broadcast_to(terms.nan, (n,))] = np.nan
+        alpha_range, twist = aero.winglet.alpha_range_deg, True
+    solve = _compiled()
+    x, residual, converged, iterations, in_range = solve(
+        np.ascontiguousarray(x0, dtype=float), data, _UNKNOWN_CODE[s.unknown],
+        np.ascontiguousarray(max_step, dtype=float), float(tol), int(max_iter), constants,
+        tables, twist, g, float(alpha_range[0]), float(alpha_range[1]))
+    problem.in_range[:] = in_range
+    return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
+
+
+_COMPILED: list[str] = []  # the per-point functions, compiled on first use
+_driver: Callable[..., Any] | None = None
+_INLINE = ("_cell", "_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step")
+"""Inlined by numba into their callers: a compiled call that passes arrays counts their
+references, which costs more than the small functions themselves; the larger ones stay
+calls, which keeps the compilation short (about 10 s, once: numba caches it)."""
+
+
+def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
+    """Mark a function for numba (:func:`_compiled`)."""
+    _COMPILED.append(func.__name__)
+    return func
+
+
+def _compiled() -> Callable[..., Any]:
+    """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once.
+
+    Each marked function's module global is replaced by its numba dispatcher, so that
+    the compiled functions call each other compiled.
+    """
+    global _driver
+    if _driver is None:
+        import numba  # the optional extra: loaded only when the kernel is used
+
+        module = globals()
+        for name in _COMPILED:
+            inline = "always" if name in _INLINE else "never"
+            jit = numba.njit(cache=True, error_model="numpy", nogil=True, inline=inline)
+            module[name] = jit(module[name])
+        _driver = module["_newton_points"]
+    return _driver
+
+
+# ------------------------------------------------------------------ per point
+@_per_point
+def _cell(tables: FloatArray, start: int, size: int, inv_h: float, x: float) -> int:
+    """Cell of ``x`` (inside the grid ``tables[start:start + size]``): the number of
+    interior nodes at or below it.
+
+    As :func:`perfbox.tables.grid.cell_index`: at a node, the cell above it; from the
+    top interior node on, the last cell; NaN, the first (the clip path's convention).
+    On a uniform grid (``inv_h`` = 1/spacing > 0) the cell is computed and corrected
+    by one either way, else found by bisection.
+    """
+    top = size - 2
+    if not x == x:
+        return 0
+    if inv_h > 0.0:
+        # (conditional expressions, not branches: they compile to selects)
+        i = int((x - tables[start]) * inv_h)
+        i = top if i > top else i
+        i = 0 if i < 0 else i
+        up = tables[start + min(i + 1, top + 1)] <= x
+        i = i + 1 if up and i < top else i
+        down = tables[start + i] > x
+        return i - 1 if down and i > 0 else i
+    lo, hi = 0, top  # the answer lies in [lo, hi]
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if tables[start + mid] <= x:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@_per_point
+def _locate(tables: FloatArray, t: int, x0: float, x1: float) -> tuple[Any, ...]:
+    """The cell of a point in a table's grids, under the ``"clip"`` policy of
+    :class:`perfbox.tables.grid.GridGroup`.
+
+    In range within 1e-9 of each axis's span; the coordinates clipped to the grid (NaN
+    stays NaN and propagates); the fractions and the inverse width as its ``_locate``
+    forms them.
+
+    Parameters
+    ----------
+    tables : ndarray
+        The tables of :func:`_tables`.
+    t : int
+        The table's number.
+    x0, x1 : float
+        The point [SI].
+
+    Returns
+    -------
+    tuple
+        The cell (i, j), the fractions (f0, f1) in it, 1 / its width along the first
+        axis [per SI unit], and whether the point is in the table's range.
+    """
+    head = HEADER * t
+    s0, n0 = int(tables[head]), int(tables[head + 1])
+    s1, n1 = int(tables[head + 2]), int(tables[head + 3])
+    lo0, hi0, lo1, hi1 = tables[s0], tables[s0 + n0 - 1], tables[s1], tables[s1 + n1 - 1]
+    tol0, tol1 = 1e-9 * (hi0 - lo0), 1e-9 * (hi1 - lo1)
+    inside = (x0 >= lo0 - tol0) and (x0 <= hi0 + tol0) and (x1 >= lo1 - tol1) and (
+        x1 <= hi1 + tol1)
+    x0 = lo0 if x0 < lo0 else (hi0 if x0 > hi0 else x0)
+    x1 = lo1 if x1 < lo1 else (hi1 if x1 > hi1 else x1)
+    i = _cell(tables, s0, n0, tables[head + 5], x0)
+    j = _cell(tables, s1, n1, tables[head + 6], x1)
+    inv0 = 1.0 / (tables[s0 + i + 1] - tables[s0 + i])
+    inv1 = 1.0 / (tables[s1 + j + 1] - tables[s1 + j])
+    return i, j, (x0 - tables[s0 + i]) * inv0, (x1 - tables[s1 + j]) * inv1, inv0, inside
+
+
+@_per_point
+def _lookup(tables: FloatArray, t: int, x0: float, x1: float, previous: tuple[Any, ...]
+            ) -> tuple[float, float, tuple[Any, ...]]:
+    """Bilinear value and slope along the first axis of one 2-D table.
+
+    The operations of :func:`perfbox.tables.grid._multilinear` in its order.
+
+    Parameters
+    ----------
+    tables : ndarray
+        The tables of :func:`_tables`.
+    t : int
+        The table's number.
+    x0, x1 : float
+        The point [SI].
+    previous : tuple
+        The cell (:func:`_locate`) of the previous table at the same point: used when
+        the tables share their grids (the header says so), as a
+        :class:`~perfbox.tables.grid.GridGroup` finds the cell once for its tables.
+
+    Returns
+    -------
+    value, slope0 : float
+        The value and its derivative along the first axis [per SI unit].
+    cell : tuple
+        The cell of the point (:func:`_locate`).
+    """
+    head = HEADER * t
+    cell = previous if tables[head + 7] != 0.0 else _locate(tables, t, x0, x1)
+    i, j, f0, f1, inv0 = cell[0], cell[1], cell[2], cell[3], cell[4]
+    n1 = int(tables[head + 3])
+    a = int(tables[head + 4]) + i * n1 + j  # the corner (i, j); (i + 1, j) is a row on
+    low = tables[a] + (tables[a + 1] - tables[a]) * f1
+    high = tables[a + n1] + (tables[a + n1 + 1] - tables[a + n1]) * f1
+    step = high - low
+    return low + step * f0, step * inv0, cell
+
+
+@_per_point
+def _polynomial(g: FloatArray, c: int, k: int, a: float, ext: float) -> tuple[float, float]:
+    """Value and slope [per deg] of the polynomial ``sum_l g[l, c, k] a^l`` by Horner's
+    rule, continued along its tangent by ``ext`` [deg] (the steps of ``delta_at``)."""
+    p = g.shape[0] - 1
+    value = g[p, c, k]
+    slope = g[p, c, k] * float(p)
+    for l in range(p - 1, -1, -1):
+        value = value * a + g[l, c, k]
+        if l > 0:
+            slope = slope * a + g[l, c, k] * float(l)
+    if ext != 0.0:
+        value = value + slope * ext
+    return value, slope
+
+
+@_per_point
+def _winglet(g: FloatArray, k: int, alpha: float, alpha_lo_deg: float, alpha_hi_deg: float
+             ) -> tuple[float, float, float, float, float, float]:
+    """Winglet increments of one point as :meth:`WingletFit.delta_at` gives them.
+
+    The polynomial in α [deg] of the point's terms ``g[:, :, k]``, α clipped to the
+    fit's range [deg] and continued along the tangent outside (NaN terms, of a twist
+    outside the fit under ``policy="nan"``, give NaN increments and slopes).
+
+    Returns
+    -------
+    tuple of float
+        (ΔC_L, ΔC_D, ΔC_M, and their derivatives per radian).
+    """
+    alpha_deg = alpha * (1.0 / DEG)
+    a = alpha_deg
+    if a < alpha_lo_deg:
+        a = alpha_lo_deg
+    elif a > alpha_hi_deg:
+        a = alpha_hi_deg
+    ext = alpha_deg - a
+    v_cl, s_cl = _polynomial(g, 0, k, a, ext)
+    v_cd, s_cd = _polynomial(g, 1, k, a, ext)
+    v_cm, s_cm = _polynomial(g, 2, k, a, ext)
+    per_rad = 1.0 / DEG
+    return v_cl, v_cd, v_cm, s_cl * per_rad, s_cd * per_rad, s_cm * per_rad
+
+
+@_per_point
+def _coefficients(tables: FloatArray, constants: FloatArray, twist: bool, g: FloatArray,
+                  alpha_lo_deg: float, alpha_hi_deg: float, k: int, alpha: float,
+                  dstab: float, mach: float, cg: float) -> tuple[Any, ...]:
+    """C_L, C_D, C_M about the CG and their α and δ_stab derivatives at one point.
+
+    As :meth:`perfbox.aircraft.aero.AeroModel.coefficients` (``policy="clip"``, δ_elev =
+    0, the winglet increments of the point's terms when ``twist``), term by term.
+
+    Parameters
+    ----------
+    tables : ndarray
+        The tables of :func:`_tables`.
+    constants : ndarray
+        φ_T [rad], d_T [m], k, k_x, k_z [-], i_t [rad], x_ref [% MAC].
+    twist : bool
+        Whether the winglet terms ``g`` apply (else they are a placeholder).
+    g, alpha_lo_deg, alpha_hi_deg
+        The winglet terms (see :func:`_winglet`).
+    k : int
+        The point's index among the terms.
+    alpha, dstab : float
+        Angle of attack and stabiliser angle [rad].
+    mach, cg : float
+        Mach number [-], centre of gravity [% MAC].
+
+    Returns
+    -------
+    tuple
+        C_L, C_D, C_M,cg, their α derivatives, their δ_stab derivatives [1/rad], and
+        whether every table was evaluated in its range.
+    """
+    # the wing-body tables at (alpha, mach), then the tail tables at (alpha_ht, mach)
+    cell = (0, 0, 0.0, 0.0, 0.0, True)  # (no previous cell for the first table)
+    cl_w = dcl_w = cd_w = dcd_w = cm_w = dcm_w = eps = de_da = 0.0
+    in_range = True
+    for t in range(4):
+        value, slope, cell = _lookup(tables, t, alpha, mach, cell)
+        in_range = in_range and cell[5]
+        if t == 0:
+            cl_w, dcl_w = value, slope
+        elif t == 1:
+            cd_w, dcd_w = value, slope
+        elif t == 2:
+            cm_w, dcm_w = value, slope
+        else:
+            eps, de_da = value, slope
+    a_ht = alpha - eps + dstab + constants[5]
+    cell = (0, 0, 0.0, 0.0, 0.0, True)
+    cl_h = dclh_dah = cd_h = dcdh_dah = 0.0
+    for t in range(4, 6):
+        value, slope, cell = _lookup(tables, t, a_ht, mach, cell)
+        in_range = in_range and cell[5]
+        if t == 4:
+            cl_h, dclh_dah = value, slope
+        else:
+            cd_h, dcdh_dah = value, slope
+    if twist:
+        d_cl, d_cd, d_cm, dd_cl, dd_cd, dd_cm = _winglet(g, k, alpha, alpha_lo_deg,
+                                                         alpha_hi_deg)
+        cl_w, cd_w, cm_w = cl_w + d_cl, cd_w + d_cd, cm_w + d_cm
+        dcl_w, dcd_w, dcm_w = dcl_w + dd_cl, dcd_w + dd_cd, dcm_w + dd_cm
+    kk, kx, kz = constants[2], constants[3], constants[4]
+    ce, se = math.cos(eps), math.sin(eps)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    l_cos, d_sin, d_cos, l_sin = cl_h * ce, cd_h * se, cd_h * ce, cl_h * se
+    cl = cl_w + kk * (l_cos - d_sin)
+    cd = cd_w + kk * (d_cos + l_sin)
+    cm = cm_w + kz * (d_cos - l_sin) - kx * (l_cos + d_sin)
+    dx = (cg - constants[6]) / 100.0
+    cm_cg = cm + dx * (cl * ca + cd * sa)
+    # d/d alpha: alpha_ht' = 1 - eps', (cos eps)' = -sin eps eps', (sin eps)' = cos eps eps'
+    dah_da = 1.0 - de_da
+    dclh, dcdh = dclh_dah * dah_da, dcdh_dah * dah_da
+    dce, dse = -se * de_da, ce * de_da
+    dl_cos = dclh * ce + cl_h * dce
+    dd_cos = dcdh * ce + cd_h * dce
+    d_sin_a, d_sin_b = dcdh * se, cd_h * dse
+    l_sin_a, l_sin_b = dclh * se, cl_h * dse
+    dcl_da = dcl_w + kk * (dl_cos - d_sin_a - d_sin_b)
+    dcd_da = dcd_w + kk * (dd_cos + l_sin_a + l_sin_b)
+    dcm_da = dcm_w + kz * (dd_cos - l_sin_a - l_sin_b) - kx * (dl_cos + d_sin_a + d_sin_b)
+    dcmcg_da = dcm_da + dx * (dcl_da * ca - cl * sa + dcd_da * sa + cd * ca)
+    # d/d dstab: alpha_ht' = 1, eps' = 0
+    l_cos_s, d_sin_s = dclh_dah * ce, dcdh_dah * se
+    d_cos_s, l_sin_s = dcdh_dah * ce, dclh_dah * se
+    dcl_ds = kk * (l_cos_s - d_sin_s)
+    dcd_ds = kk * (d_cos_s + l_sin_s)
+    dcm_ds = kz * (d_cos_s - l_sin_s) - kx * (l_cos_s + d_sin_s)
+    dcmcg_ds = dcm_ds + dx * (dcl_ds * ca + dcd_ds * sa)
+    return (cl, cd, cm_cg, dcl_da, dcd_da, dcmcg_da, dcl_ds, dcd_ds, dcmcg_ds, in_range)
+
+
+@_per_point
+def _residual_jacobian(alpha: float, dstab: float, u: float, data: FloatArray, k: int,
+                       unknown: int, constants: FloatArray, tables: FloatArray, twist: bool,
+                       g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float
+                       ) -> tuple[Any, ...]:
+    """Scaled residuals and Jacobian of the trim equations at one point.
+
+    As :meth:`perfbox.trim.balance.Problem.evaluate`: (1) and (2) scaled by the weight,
+    (3) the moment coefficient.
+
+    Parameters
+    ----------
+    alpha, dstab : float
+        Angle of attack and stabiliser angle [rad].
+    u : float
+        The third unknown: γ [rad], dV/dt [m/s^2] or the thrust [N], by ``unknown``
+        0, 1, 2.
+    data : ndarray, shape (12, n)
+        The per-point inputs, rows :data:`MACH` ... :data:`INERTIA`.
+    k : int
+        The point.
+
+    Other parameters are those of :func:`_coefficients`.
+
+    Returns
+    -------
+    residual : (float, float, float)
+    jacobian : tuple of three (float, float, float)
+        The rows ∂residual_i/∂(α, δ_stab, u).
+    in_range : bool
+        Whether every table was evaluated in its range.
+    """
+    (cl, cd, cm, dcl_da, dcd_da, dcm_da, dcl_ds, dcd_ds, dcm_ds,
+     in_range) = _coefficients(tables, constants, twist, g, alpha_lo_deg, alpha_hi_deg, k,
+                               alpha, dstab, data[MACH, k], data[CG, k])
+    w, qs, qsc, mass = data[WEIGHT, k], data[QS, k], data[QSC, k], data[MASS, k]
+    kv1, kw = data[KV1, k], data[KW, k]
+    thrust, gamma = data[THRUST, k], data[GAMMA, k]
+    moment, inertia = data[MOMENT, k], data[INERTIA, k]
+    d_t = constants[1]
+    if unknown == 2:
+        thrust = u
+        moment = thrust * d_t / qsc
+    elif unknown == 0:
+        gamma = u
+    else:
+        inertia = mass * u
+    ta = alpha + constants[0]
+    cos_ta, sin_ta = math.cos(ta), math.sin(ta)
+    sin_g, cos_g = math.sin(gamma), math.cos(gamma)
+    lift = qs * cl
+    drag = qs * cd
+    r1 = thrust * cos_ta - drag - w * sin_g * (kv1 + kw * cos_g) - inertia
+    r2 = thrust * sin_ta + lift - w * cos_g
+    residual = (r1 / w, r2 / w, cm - moment)
+    row1 = ((-thrust * sin_ta - qs * dcd_da) / w, -qs * dcd_ds / w)
+    row2 = ((thrust * cos_ta + qs * dcl_da) / w, qs * dcl_ds / w)
+    row3 = (dcm_da, dcm_ds)
+    if unknown == 0:
+        third = (-cos_g * kv1 - kw * (cos_g * cos_g - sin_g * sin_g), sin_g, 0.0)
+    elif unknown == 1:
+        third = (-mass / w, 0.0, 0.0)
+    else:
+        third = (cos_ta / w, sin_ta / w, -d_t / qsc)
+    jacobian = ((row1[0], row1[1], third[0]), (row2[0], row2[1], third[1]),
+                (row3[0], row3[1], third[2]))
+    return residual, jacobian, in_range
+
+
+@_per_point
+def _max_abs(r: tuple[float, float, float]) -> float:
+    """The largest |r_i|, NaN when any is NaN (as numpy's ``max``)."""
+    m = abs(r[0])
+    for v in (abs(r[1]), abs(r[2])):
+        if v > m or v != v:  # a NaN stays
+            m = v
+    return m
+
+
+@_per_point
+def _newton_step(jac: Any, r: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The Newton step: ``J step = -r`` solved by Cramer's rule as
+    :func:`perfbox.trim.solver.solve_3x3` does (not finite where J is singular)."""
+    (a, b, c), (d, e, f), (g, h, k) = jac
+    r0, r1, r2 = -r[0], -r[1], -r[2]
+    ek_fh = e * k - f * h
+    fg_dk = f * g - d * k
+    dh_eg = d * h - e * g
+    det = a * ek_fh + b * fg_dk + c * dh_eg
+    inv = 1.0 / det
+    return ((ek_fh * r0 + (c * h - b * k) * r1 + (b * f - c * e) * r2) * inv,
+            (fg_dk * r0 + (a * k - c * g) * r1 + (c * d - a * f) * r2) * inv,
+            (dh_eg * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) * inv)
+
+
+@_per_point
+def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: FloatArray,
+                   tol: float, max_iter: int, constants: FloatArray, tables: FloatArray,
+                   twist: bool, g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float
+                   ) -> tuple[Any, ...]:
+    """The damped Newton iteration of :func:`perfbox.trim.solver.newton_batch`, point by point.
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (3, n)
+        Initial unknowns.
+    data, unknown, constants, tables, twist, g, alpha_lo_deg, alpha_hi_deg
+        As :func:`_residual_jacobian`.
+    max_step : ndarray, shape (3,)
+        Largest change of each unknown in one iteration (the whole step is scaled).
+    tol : float
+        Convergence tolerance on every scaled residual.
+    max_iter : int
+        Iteration limit.
+
+    Returns
+    -------
+    x, residual : ndarray, shape (3, n)
+    converged : ndarray of bool, shape (n,)
+    iterations : ndarray of int, shape (n,)
+    in_range : ndarray of bool, shape (n,)
+        In the tables at the point's last evaluation (its ``x``).
+    """
+    n = x0.shape[1]
+    x_out = np.empty((3, n))
+    r_out = np.empty((3, n))
+    converged = np.zeros(n, dtype=np.bool_)
+    iterations = np.zeros(n, dtype=np.int64)
+    in_range = np.zeros(n, dtype=np.bool_)
+    limit0, limit1, limit2 = max_step[0], max_step[1], max_step[2]
+    for k in range(n):
+        x = (x0[0, k], x0[1, k], x0[2, k])
+        r, jac, inside = _residual_jacobian(x[0], x[1], x[2], data, k, unknown, constants,
+                                            tables, twist, g, alpha_lo_deg, alpha_hi_deg)
+        r_max = _max_abs(r)
+        done = False
+        count = 0
+        for _ in range(max_iter):
+            if r_max < tol:  # every residual below tol (False for NaN)
+                done = True
+                break
+            s0, s1, s2 = _newton_step(jac, r)
+            if not (np.isfinite(s0) and np.isfinite(s1) and np.isfinite(s2)):
+                break  # singular: left to the fallback
+            # the largest share of its limit, NaN-propagating as numpy's max and maximum
+            scale = _max_abs((abs(s0) / limit0, abs(s1) / limit1, abs(s2) / limit2))
+            scale = scale if not scale < 1.0 else 1.0
+            s0, s1, s2 = s0 / scale, s1 / scale, s2 / scale
+            for half in range(5):  # the step, then up to four halvings while no better
+                if half:
+                    s0, s1, s2 = s0 * 0.5, s1 * 0.5, s2 * 0.5
+                trial = (x[0] + s0, x[1] + s1, x[2] + s2)
+                r_new, jac_new, inside = _residual_jacobian(
+                    trial[0], trial[1], trial[2], data, k, unknown, constants, tables, twist,
+                    g, alpha_lo_deg, alpha_hi_deg)
+                new_max = _max_abs(r_new)
+                if new_max < r_max:
+                    break
+            x, r, jac, r_max = trial, r_new, jac_new, new_max
+            count += 1
+        for i in range(3):
+            x_out[i, k] = x[i]
+            r_out[i, k] = r[i]
+        converged[k] = done
+        iterations[k] = count
+        in_range[k] = inside
+    return x_out, r_out, converged, iterations, in_range
