@@ -258,10 +258,12 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
 
 _COMPILED: list[str] = []  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_cell", "_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step")
+_INLINE = ("_cell", "_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
+           "_winglet", "_coefficients", "_residual_jacobian")
 """Inlined by numba into their callers: a compiled call that passes arrays counts their
-references, which costs more than the small functions themselves; the larger ones stay
-calls, which keeps the compilation short (about 10 s, once: numba caches it)."""
+references (atomic operations), which costs more than most of these functions
+themselves. The driver evaluates the residuals at one place, and the lookups of a
+kind of table are one loop, so that each is compiled once."""
 
 
 def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -668,13 +670,31 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
     in_range = np.zeros(n, dtype=np.bool_)
     limit0, limit1, limit2 = max_step[0], max_step[1], max_step[2]
     for k in range(n):
-        x = (x0[0, k], x0[1, k], x0[2, k])
-        r, jac, inside = _residual_jacobian(x[0], x[1], x[2], data, k, unknown, constants,
-                                            tables, twist, g, alpha_lo_deg, alpha_hi_deg)
-        r_max = _max_abs(r)
+        # One evaluation site (the functions it calls are compiled into it once): the
+        # start, then each trial point, accepted when its largest residual is smaller or
+        # after the fourth halving of its step.
+        trial = (x0[0, k], x0[1, k], x0[2, k])
+        x, r, jac, inside = trial, (0.0, 0.0, 0.0), ((0.0, 0.0, 0.0),) * 3, False
+        r_max = math.inf
+        s0 = s1 = s2 = 0.0
+        halvings = -1  # -1: the start is being evaluated
         done = False
         count = 0
-        for _ in range(max_iter):
+        while True:
+            r_new, jac_new, inside_new = _residual_jacobian(
+                trial[0], trial[1], trial[2], data, k, unknown, constants, tables, twist, g,
+                alpha_lo_deg, alpha_hi_deg)
+            new_max = _max_abs(r_new)
+            if halvings in (0, 1, 2, 3) and not new_max < r_max:
+                halvings += 1  # no better: halve the step
+                s0, s1, s2 = s0 * 0.5, s1 * 0.5, s2 * 0.5
+                trial = (x[0] + s0, x[1] + s1, x[2] + s2)
+                continue
+            x, r, jac, r_max, inside = trial, r_new, jac_new, new_max, inside_new
+            if halvings >= 0:
+                count += 1
+            if count >= max_iter:
+                break
             if r_max < tol:  # every residual below tol (False for NaN)
                 done = True
                 break
@@ -685,18 +705,8 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
             scale = _max_abs((abs(s0) / limit0, abs(s1) / limit1, abs(s2) / limit2))
             scale = scale if not scale < 1.0 else 1.0
             s0, s1, s2 = s0 / scale, s1 / scale, s2 / scale
-            for half in range(5):  # the step, then up to four halvings while no better
-                if half:
-                    s0, s1, s2 = s0 * 0.5, s1 * 0.5, s2 * 0.5
-                trial = (x[0] + s0, x[1] + s1, x[2] + s2)
-                r_new, jac_new, inside = _residual_jacobian(
-                    trial[0], trial[1], trial[2], data, k, unknown, constants, tables, twist,
-                    g, alpha_lo_deg, alpha_hi_deg)
-                new_max = _max_abs(r_new)
-                if new_max < r_max:
-                    break
-            x, r, jac, r_max = trial, r_new, jac_new, new_max
-            count += 1
+            trial = (x[0] + s0, x[1] + s1, x[2] + s2)
+            halvings = 0
         for i in range(3):
             x_out[i, k] = x[i]
             r_out[i, k] = r[i]
