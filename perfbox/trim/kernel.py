@@ -127,6 +127,8 @@ def applies(problem: Problem) -> bool:
     dV/dt or the thrust as the third unknown, at the baseline twist or with the winglet
     terms of a :class:`WingletFit`, whose tail tables resolve into slices at δ_elev = 0.
     """
+    if kernel_name() != "numba":
+        return False
     s = problem.s
     if s.config is not None or s.unknown not in _UNKNOWN_CODE:
         return False
@@ -139,9 +141,7 @@ def applies(problem: Problem) -> bool:
     elif not (isinstance(aero.winglet, WingletFit) and isinstance(problem.twist_terms,
                                                                  TwistTerms)):
         return False
-    if _tables(aero) is None:
-        return False
-    return kernel_name() == "numba"
+    return _tables(aero) is not None
 
 
 # ------------------------------------------------------------------ the inputs
