@@ -7,15 +7,15 @@ loads. Each case runs with ``perfbox.set_kernel("numpy")`` and ``("numba")`` in 
 Cases:
 
 1. ``trim_climb`` of 10^4 and 10^6 points (the draw of ``bench_fly.py``), and the peak
-   memory of the 10^6-point call: the growth of the peak resident set of a fresh process
-   over its peak after a warm-up (the kernel's arrays are numba's, which tracemalloc
-   does not see);
+   memory of the 10^6-point call: the growth of the peak resident set (VmHWM, Linux) of a
+   fresh process over its peak after a warm-up (the kernel's arrays are numba's, which
+   tracemalloc does not see);
 2. ``fly_batch`` of 2,000 and 10,000 climbs (``bench_fly.climbs``), ``fixed`` and
    ``min_time``;
 3. one standard climb, ``fly()``;
-4. one-off costs, each in a fresh process: ``import numba``; the first solve's loading of
-   the compiled kernel from numba's cache (import included); and its compilation without
-   a cache (an empty ``NUMBA_CACHE_DIR``).
+4. one-off costs, each in a fresh process: ``import numba``; what the first solve with
+   the kernel takes beyond the second (numba imported, the compiled kernel loaded from
+   numba's cache); and the same without a cache (an empty ``NUMBA_CACHE_DIR``: compiled).
 """
 
 from __future__ import annotations
@@ -64,27 +64,38 @@ def fresh(code: str, **env: str) -> dict:
 
 
 MEMORY = r"""
-import json, resource, numpy as np, perfbox
+import json, numpy as np, perfbox
 from perfbox.trim import kernel
+
+def peak_mb():  # the process's peak resident set (VmHWM: of this program, not its parent's)
+    with open("/proc/self/status") as f:
+        return next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024
+
 kernel.set_kernel({kernel!r})
 ac = perfbox.load_aircraft("crj700")
 rng = np.random.default_rng(0)
 n = {n}
 h, m = rng.uniform(10000.0, 35000.0, n), rng.uniform(28000.0, 33000.0, n)
 perfbox.trim_climb(ac, altitude_ft=h[:20000], cas_kt=280.0, mass_kg=m[:20000])
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = peak_mb()
 perfbox.trim_climb(ac, altitude_ft=h, cas_kt=280.0, mass_kg=m)
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({{"peak_growth_MB": (after - before) / 1024}}))
+print(json.dumps({{"peak_growth_MB": peak_mb() - before}}))
 """
 
 LOAD = r"""
-import json, time
-import perfbox
+import json, time, perfbox
 from perfbox.trim import kernel
+ac = perfbox.load_aircraft("crj700")
+kernel.set_kernel("numpy")
+trim = lambda: perfbox.trim_climb(ac, altitude_ft=10000.0, cas_kt=280.0, mass_kg=30000.0)
+trim()
+kernel.set_kernel("numba")
 start = time.perf_counter()
-kernel._compiled()
-print(json.dumps({"seconds": time.perf_counter() - start}))
+trim()  # numba imported, the kernel loaded (or compiled)
+first = time.perf_counter() - start
+start = time.perf_counter()
+trim()
+print(json.dumps({"seconds": first - (time.perf_counter() - start)}))
 """
 
 IMPORT = r"""
@@ -134,8 +145,9 @@ def measure(quick: bool, rounds: int) -> list[tuple[str, str, dict[str, float]]]
     with tempfile.TemporaryDirectory() as empty:
         once = {
             "import numba": fresh(IMPORT)["seconds"],
-            "first solve: load the cached kernel (import included)": fresh(LOAD)["seconds"],
-            "compile without a cache": fresh(LOAD, NUMBA_CACHE_DIR=empty)["seconds"],
+            "first solve, kernel from the cache (import included)": fresh(LOAD)["seconds"],
+            "first solve without a cache (compiled)": fresh(
+                LOAD, NUMBA_CACHE_DIR=empty)["seconds"],
         }
     for case, seconds in once.items():
         rows.append((f"one-off: {case}", "s", {"numba": seconds}))
