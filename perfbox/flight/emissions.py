@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
 
 from perfbox.aircraft.emissions import (
     RELATIVE_HUMIDITY,
@@ -29,7 +28,7 @@ from perfbox.aircraft.emissions import (
     EmissionsData,
     emission_indices,
 )
-from perfbox.flight.sequence import History
+from perfbox.flight.sequence import COLUMNS, History
 from perfbox.flight.sweep import SweptSegment
 from perfbox.units import FT
 
@@ -106,31 +105,22 @@ class EmissionsHistory(History):
                     self.node_final[int(ids[j])] = values[j]
         super().record(sw, fuel0)
 
-    def frames(self) -> list[pd.DataFrame]:
-        out = super().frames()
+    def extra_columns(self) -> tuple[str, ...]:
+        return HISTORY_COLUMNS if self.enabled else ()
+
+    def extra_rows(self, rows: FloatArray) -> FloatArray | None:
+        """The BFFM2 indices and emitted masses of the history ``rows`` (same order)."""
         if not self.enabled:
-            return out
+            return None
         chunks = list(self.node_chunks)
         chunks.extend(v[None, :] for _, v in sorted(self.node_final.items()))
         width = 2 * len(BFFM2_SPECIES)
-        rows = np.concatenate(chunks) if chunks else np.zeros((0, width))
-        # the same order as the history rows (History.frames sorts the chunks by scenario)
-        ids = np.concatenate([*(c[0] for c in self.chunks),
-                              *(np.array([i]) for i in sorted(self.final))]) if chunks else (
-            np.zeros(0, dtype=np.intp))
-        rows = rows[np.argsort(ids, kind="stable")]
-        bounds = np.cumsum([0, *(len(f) for f in out)])
-        ei_so2 = emission_indices(self.data, fuel_flow_kgps=1.0, altitude_ft=0.0, mach=0.0)
-        for i, frame in enumerate(out):
-            part = rows[bounds[i]:bounds[i + 1]]
-            fuel = frame["fuel_kg"].to_numpy(dtype=float) if len(frame) else np.zeros(0)
-            for j, s in enumerate(BFFM2_SPECIES):
-                frame[f"ei_{s}_g_per_kg"] = part[:, j]
-            for s in ("co2", "h2o", "so2"):
-                frame[f"{s}_kg"] = float(ei_so2[s]) * fuel
-            for j, s in enumerate(BFFM2_SPECIES):
-                frame[f"{s}_kg"] = part[:, len(BFFM2_SPECIES) + j]
-        return out
+        nodes = np.concatenate(chunks) if chunks else np.zeros((0, width))
+        fuel = rows[:, COLUMNS.index("fuel_kg")]
+        fixed = emission_indices(self.data, fuel_flow_kgps=1.0, altitude_ft=0.0, mach=0.0)
+        by_fuel = [float(fixed[s]) * fuel for s in ("co2", "h2o", "so2")]
+        n = len(BFFM2_SPECIES)
+        return np.column_stack([nodes[:, :n], *by_fuel, nodes[:, n:]])
 
     def summary(self, fuel_kg: FloatArray) -> dict[str, FloatArray]:
         """Each species' total [kg] per scenario, given the fuel burned [kg]."""

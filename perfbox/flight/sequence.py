@@ -146,25 +146,40 @@ class History:
         for j in np.flatnonzero(~inner):
             self.final[int(sw.idx[r[j]])] = (data[j], sw.segment.label)
 
+    def extra_columns(self) -> tuple[str, ...]:
+        """Names of the columns :meth:`extra_rows` adds after ``segment`` (none here)."""
+        return ()
+
+    def extra_rows(self, rows: FloatArray) -> FloatArray | None:
+        """Values of :meth:`extra_columns` for the history ``rows`` (the recorded chunks,
+        then the final nodes by scenario, in that order), shape (rows, extra)."""
+        return None
+
     def frames(self) -> list[pd.DataFrame]:
         chunks = list(self.chunks)
         for i, (row, label) in sorted(self.final.items()):
             chunks.append((np.array([i]), row[None, :], np.array([label], dtype=object)))
         columns = [*COLUMNS, *CONFIG_COLUMNS] if self.configuration else list(COLUMNS)
+        extra = list(self.extra_columns())
         if not chunks:
-            return [pd.DataFrame(columns=[*columns, "segment"]) for _ in range(self.n)]
+            return [pd.DataFrame(columns=[*columns, "segment", *extra]) for _ in range(self.n)]
         ids = np.concatenate([c[0] for c in chunks])
         rows = np.concatenate([c[1] for c in chunks])
         labels = np.concatenate([c[2] for c in chunks])
+        added = self.extra_rows(rows)
+        if added is not None:
+            rows = np.concatenate((rows, added), axis=1)
         order = np.argsort(ids, kind="stable")
         ids, rows, labels = ids[order], rows[order], labels[order]
         bounds = np.searchsorted(ids, np.arange(self.n + 1))
         out = []
         for k in range(self.n):
-            frame = pd.DataFrame(rows[bounds[k]:bounds[k + 1]], columns=columns)
+            # one frame of every numeric column, then the labels in their place: a couple of
+            # pandas operations per scenario, however many columns
+            frame = pd.DataFrame(rows[bounds[k]:bounds[k + 1]], columns=[*columns, *extra])
             if self.configuration:
                 frame["gear_down"] = frame["gear_down"] > 0.5
-            frame["segment"] = labels[bounds[k]:bounds[k + 1]]
+            frame.insert(len(columns), "segment", labels[bounds[k]:bounds[k + 1]])
             out.append(frame)
         return out
 
