@@ -17,7 +17,10 @@ executor, the number of workers or the order in which chunks complete.
 - ``executor = "dask"``: :class:`distributed.Client` on ``scheduler`` (an address
   such as ``tcp://10.0.0.5:8786``; the ``dask`` extra). The aircraft is
   scattered to every worker once; route and wind files are read on the
-  workers, so they must be visible there.
+  workers, so they must be visible there. A chunk makes no BLAS call (the
+  trims and the winglet correction are elementwise), so a worker's BLAS thread
+  count does not matter to it; Dask's nanny starts workers with one BLAS/OpenMP
+  thread by default (``distributed.nanny.pre-spawn-environ``) in any case.
 
 At most ``2 × workers`` chunks are in flight, so memory stays bounded
 whatever the study's size; results reach ``on_done`` in the parent as chunks
