@@ -360,12 +360,14 @@ def run(raw, **kwargs):
     return run_study(raw, aircraft=AIRCRAFT, **kwargs)
 
 
-def test_the_twist_rate_is_stored_with_the_scenario_but_not_flown():
-    """fly_batch has no twist-actuator rate limit yet: the field is sampled and kept."""
+def test_the_sampled_twist_rate_is_flown():
+    """A sampled twist-actuator rate is stored with the scenario and handed to fly_batch."""
     raw = small_study()
     raw["scenario"]["twist_rate_deg_per_s"] = {"distribution": "uniform", "low": 0.5,
                                                "high": 2.0}
     fly = FakeFlight()
     result = run(raw, fly_batch=fly)
     assert result.results["twist_rate_deg_per_s"].between(0.5, 2.0).all()
-    assert all("twist_rate_deg_per_s" not in call["columns"] for call in fly.options)
+    assert all("twist_rate_deg_per_s" in call["columns"] for call in fly.options)
+
+

@@ -314,6 +314,12 @@ def envelope_errors(envelope: OperatingEnvelope, p: dict[str, Any], s: dict[str,
     ci = s["cost_index_kg_min"]
     flag_rows(msg, ~np.isfinite(ci), _fmt("cost_index_kg_min", ci, "must be a finite number"))
     flag_rows(msg, ~(ci >= 0.0), _fmt("cost_index_kg_min", ci, "must not be negative"))
+    rate = s["twist_rate_deg_per_s"]
+    flag_rows(msg, ~(rate > 0.0), _fmt("twist_rate_deg_per_s", rate,
+                                       "must be positive (inf: no limit)"))
+    low, high = s["twist_min_deg"], s["twist_max_deg"]
+    flag_rows(msg, np.isnan(low) | np.isnan(high) | ~(low <= high),
+              _fmt("twist_min_deg", low, "must not be NaN nor above twist_max_deg"))
     return msg
 
 
@@ -326,8 +332,14 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "wind_tail_kt": 0.0,
     "wind_gradient_kt_per_ft": 0.0,
     "wind_cross_kt": 0.0,
+    "twist_rate_deg_per_s": np.inf,
+    "twist_min_deg": -np.inf,
+    "twist_max_deg": np.inf,
 }
-"""Scenario columns beside the profile fields, and their defaults."""
+"""Scenario columns beside the profile fields, and their defaults (the twist actuator's
+rate and travel limits: none by default, the data's twist range being the only limit)."""
+TWIST_LIMIT_INPUTS = ("twist_rate_deg_per_s", "twist_min_deg", "twist_max_deg")
+"""The scenario columns of the twist actuator (:mod:`perfbox.flight.actuator`)."""
 
 
 def scenario_arrays(frame: pd.DataFrame) -> dict[str, Any]:
@@ -344,7 +356,9 @@ def scenario_arrays(frame: pd.DataFrame) -> dict[str, Any]:
         if name not in frame:
             out[name] = np.full(n, default, dtype=float)
             continue
-        out[name], _, why = real_column(name, frame[name])
+        out[name], given, why = real_column(name, frame[name])
+        if name in TWIST_LIMIT_INPUTS:  # a missing cell: no limit
+            out[name] = np.where(given, out[name], default)
         flag_rows(messages, why != "", why)
     out["input_errors"] = messages
     return out

@@ -38,6 +38,7 @@ interpolated data.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
 
@@ -153,7 +154,7 @@ def _run(
         wind_gradient_kt_per_ft=np.nan_to_num(s["wind_gradient_kt_per_ft"]),
         wind_cross_kt=np.nan_to_num(s["wind_cross_kt"]),
         strategy=codes, cost_index_kg_min=np.nan_to_num(s["cost_index_kg_min"]),
-        wind_model=wind, course_deg=course)
+        wind_model=wind, course_deg=course, **_twist_limits(s))
     flights = Flights(t=np.zeros(n), x=np.zeros(n), h=start_alt,
                       mass=np.nan_to_num(s["mass_kg"], nan=model.limits.mass_max_kg), cas=cas1,
                       status=np.full(n, "running", dtype=object), error=np.full(n, "", object))
@@ -168,6 +169,7 @@ def _run(
                                engine_count=getattr(spec, "count", 1),
                                isa_dev_K=scenarios.isa_dev)
     history.configuration = bool(np.any(p["descends"]))  # the configuration columns
+    history.twist_limit = scenarios.twist_limited and model.nodes.has_winglet
     seq = Sequence(model.nodes, scenarios, p, steps, model.guard, flights,
                    history, None if marks is None else Passages(marks, n))
     fly_profile(seq)
@@ -178,6 +180,9 @@ def _run(
     summary.insert(summary.columns.get_loc("cost_kg"), "cost_index_kg_min", ci)
     for name, values in history.summary(summary["fuel_kg"].to_numpy()).items():
         summary.insert(summary.columns.get_loc("cost_index_kg_min"), name, values)
+    if history.twist_limit:
+        summary.insert(summary.columns.get_loc("final_mass_kg") + 1, "twist_limited_time_s",
+                       np.where(flights.status == "ok", seq.twist_limited_time(), np.nan))
     if route is not None:
         for point in ("toc", "tod"):
             if f"{point}_distance_km" not in summary:
@@ -290,6 +295,8 @@ def fly(
     cruise_step_nmi: float = 25.0,
     residual_roc_fpm: float = 300.0,
     descent: bool | None = None,
+    twist_rate_deg_per_s: float = math.inf,
+    twist_travel_deg: tuple[float, float] = (-math.inf, math.inf),
 ) -> FlightResult:
     """Fly one standard profile.
 
@@ -333,11 +340,19 @@ def fly(
         By default it does when it has one (the profile's
         ``destination_elevation_ft``, or a route file's destination elevation);
         False keeps the climb–cruise flight, True requires a destination.
+    twist_rate_deg_per_s : float
+        Largest rate of the winglet's twist actuator [deg/s]; every strategy's twist
+        schedule is flown as the actuator can follow it (:mod:`perfbox.flight.actuator`).
+        No limit by default.
+    twist_travel_deg : (float, float)
+        The actuator's travel stops [deg]; by default none beyond the data's range.
 
     Returns
     -------
     FlightResult
-        With ``waypoints`` (:data:`WAYPOINT_COLUMNS`) along a route.
+        With ``waypoints`` (:data:`WAYPOINT_COLUMNS`) along a route. With a twist
+        actuator limit the history has a ``twist_limited`` column and the summary a
+        ``twist_limited_time_s`` (time on a limit [s]).
 
     Raises
     ------
@@ -355,7 +370,14 @@ def fly(
     row = {f.name: getattr(profile, f.name) for f in fields(profile)}
     row.update(mass_kg=coerce.real_scalar("mass_kg", mass_kg),
                isa_dev_K=coerce.real_scalar("isa_dev_K", isa_dev_K),
-               cg_pct_mac=coerce.real_scalar("cg_pct_mac", cg_pct_mac), strategy=strategy)
+               cg_pct_mac=coerce.real_scalar("cg_pct_mac", cg_pct_mac), strategy=strategy,
+               twist_rate_deg_per_s=coerce.real_scalar(
+                   "twist_rate_deg_per_s", twist_rate_deg_per_s, finite=False))
+    travel = coerce.real_array("twist_travel_deg", twist_travel_deg)
+    if travel.shape != (2,):
+        raise EnvelopeError(f"twist_travel_deg must be (lowest, highest) [deg], got "
+                            f"{twist_travel_deg!r}")
+    row.update(twist_min_deg=float(travel[0]), twist_max_deg=float(travel[1]))
     if cost_index_kg_h is not None:
         row["cost_index_kg_h"] = coerce.real_scalar("cost_index_kg_h", cost_index_kg_h)
     else:
@@ -375,6 +397,15 @@ def fly(
                  _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
     return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile,
                         waypoints=waypoints)
+
+
+def _twist_limits(s: dict[str, Any]) -> dict[str, Any]:
+    """The twist actuator limits of :class:`Scenarios` (None where no scenario has one)."""
+    rate = s["twist_rate_deg_per_s"]
+    low, high = s["twist_min_deg"], s["twist_max_deg"]
+    return {"twist_rate_deg_per_s": rate if np.any(np.isfinite(rate)) else None,
+            "twist_travel_deg": ((low, high) if np.any(np.isfinite(low) | np.isfinite(high))
+                                 else None)}
 
 
 def _descent_flag(descent: Any) -> bool | None:

@@ -40,6 +40,9 @@ COLUMNS = (
 """History columns (and ``segment``)."""
 CONFIG_COLUMNS = ("flap_deg", "gear_down", "speedbrake_deg")
 """History columns of the configuration (a descending batch's histories carry them)."""
+TWIST_LIMIT_COLUMNS = ("twist_limited",)
+"""History column of a batch with a twist actuator limit: the node's twist is held off
+the strategy's choice by it."""
 PASSAGE_KEYS = ("t", "fuel", "h", "mass")
 """What is recorded at each waypoint."""
 
@@ -97,11 +100,21 @@ class Flights:
     error: npt.NDArray[np.object_]
     mass0: FloatArray = field(init=False)
     toc: dict[str, FloatArray] = field(init=False)
+    twist: FloatArray = field(init=False)
+    twist_held_s: FloatArray = field(init=False)
+    twist_pending_s: FloatArray = field(init=False)
+    twist_pending_held: npt.NDArray[np.bool_] = field(init=False)
+    twist_final_held: npt.NDArray[np.bool_] = field(init=False)
     passes: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.mass0 = self.mass.copy()
         self.toc = {k: np.full(self.t.size, np.nan) for k in ("t", "x", "fuel", "h")}
+        self.twist = np.full(self.t.size, np.nan)  # at the last node flown [deg]
+        self.twist_held_s = np.zeros(self.t.size)  # time on a twist actuator limit [s]
+        self.twist_pending_s = np.zeros(self.t.size)  # the latest segment's last step [s]
+        self.twist_pending_held = np.zeros(self.t.size, dtype=bool)  # ... starts held
+        self.twist_final_held = np.zeros(self.t.size, dtype=bool)  # the last node flown
 
     @property
     def fuel(self) -> FloatArray:
@@ -121,6 +134,7 @@ class History:
     def __init__(self, enabled: bool, n: int, configuration: bool = False) -> None:
         self.enabled = enabled
         self.configuration = configuration  # add CONFIG_COLUMNS
+        self.twist_limit = False  # add TWIST_LIMIT_COLUMNS
         self.chunks: list[tuple[IntArray, FloatArray, npt.NDArray[np.object_]]] = []
         self.final: dict[int, tuple[FloatArray, str]] = {}
         self.n = n
@@ -140,6 +154,10 @@ class History:
             tr.roc_p / FPM, tr.twist_deg), axis=1)
         if self.configuration:
             data = np.concatenate((data, _configuration(sw)), axis=1)
+        if self.twist_limit:
+            held = sw.trimmed.twist_limited
+            data = np.concatenate((data, np.zeros((r.size, 1)) if held is None
+                                   else held[:, None].astype(float)), axis=1)
         inner = k < sw.last[r]
         self.chunks.append((sw.idx[r[inner]], data[inner],
                             np.full(int(inner.sum()), sw.segment.label, dtype=object)))
@@ -159,7 +177,8 @@ class History:
         chunks = list(self.chunks)
         for i, (row, label) in sorted(self.final.items()):
             chunks.append((np.array([i]), row[None, :], np.array([label], dtype=object)))
-        columns = [*COLUMNS, *CONFIG_COLUMNS] if self.configuration else list(COLUMNS)
+        columns = [*COLUMNS, *(CONFIG_COLUMNS if self.configuration else ()),
+                   *(TWIST_LIMIT_COLUMNS if self.twist_limit else ())]
         extra = list(self.extra_columns())
         if not chunks:
             return [pd.DataFrame(columns=[*columns, "segment", *extra]) for _ in range(self.n)]
@@ -179,6 +198,8 @@ class History:
             frame = pd.DataFrame(rows[bounds[k]:bounds[k + 1]], columns=[*columns, *extra])
             if self.configuration:
                 frame["gear_down"] = frame["gear_down"] > 0.5
+            if self.twist_limit:
+                frame["twist_limited"] = frame["twist_limited"] > 0.5
             frame.insert(len(columns), "segment", labels[bounds[k]:bounds[k + 1]])
             out.append(frame)
         return out
@@ -280,8 +301,9 @@ class Sequence:
             return
         segment: Segment = segment_for(idx)
         start = NodeStates(t=f.t[idx], x=f.x[idx], mass=f.mass[idx], h=f.h[idx])
+        limited = self.scenarios.twist_limited
         sw = sweep(segment, self.model, self.scenarios, idx, start, label_s0(idx),
-                   integrator=self.steps.integrator)
+                   integrator=self.steps.integrator, twist0=f.twist[idx] if limited else None)
         f.passes[segment.label] = max(f.passes.get(segment.label, 0), sw.passes)
         sw = self._guard(sw)
         self.history.record(sw, f.fuel[idx])
@@ -293,6 +315,8 @@ class Sequence:
         moved = sw.last > 0  # a segment of zero extent leaves the speed as it was
         ends = sw.nodes.condition.cas[np.searchsorted(sw.rows, r, side="right") - 1]
         f.cas[idx[moved]] = ends[moved]
+        if limited:
+            self._twist(sw)
         stopped = sw.stopped != ""
         for st in ("ceiling", "failed"):
             sel = sw.stopped == st
@@ -300,6 +324,44 @@ class Sequence:
                 keep = sel & (f.status[idx] == "running")
                 f.fail(idx[keep], st, sw.reason[keep])
         del stopped
+
+    def _twist(self, sw: SweptSegment) -> None:
+        """Keep each flight's last twist (the next segment starts from it) and add up the
+        time on a twist actuator limit as the history shows it: the steps between two
+        history rows that are both held (a segment's last node is the next one's first;
+        a command that jumps at a node holds it for no time)."""
+        f = self.flights
+        if sw.rows.size == 0:
+            return
+        r = np.arange(sw.idx.size)
+        final = np.searchsorted(sw.rows, r, side="right") - 1
+        f.twist[sw.idx] = sw.trimmed.twist_deg[final]
+        held = sw.trimmed.twist_limited
+        if held is None:
+            return
+        t = sw.y.t[sw.rows, sw.cols]
+        step = np.zeros(t.size)
+        step[1:] = np.abs(np.diff(t))
+        both = np.zeros(t.size, dtype=bool)
+        both[1:] = held[1:] & held[:-1]
+        inner = (sw.cols > 0) & (sw.cols < sw.last[sw.rows])
+        ids = sw.idx[sw.rows]
+        np.add.at(f.twist_held_s, ids[inner], np.where(both[inner], step[inner], 0.0))
+        # the previous segment's last step ends on this segment's first node
+        moved = sw.last > 0
+        start = (final - sw.last)[moved]
+        ends = sw.idx[moved]
+        f.twist_held_s[ends] += np.where(f.twist_pending_held[ends] & held[start],
+                                         f.twist_pending_s[ends], 0.0)
+        f.twist_pending_s[ends] = step[final[moved]]
+        f.twist_pending_held[ends] = held[final[moved] - 1]
+        f.twist_final_held[sw.idx] = held[final]
+
+    def twist_limited_time(self) -> FloatArray:
+        """Time each flight's twist spent on an actuator limit [s] (see :meth:`_twist`)."""
+        f = self.flights
+        return f.twist_held_s + np.where(f.twist_pending_held & f.twist_final_held,
+                                         f.twist_pending_s, 0.0)
 
     def _guard(self, sw: SweptSegment) -> SweptSegment:
         """Fail the flights that leave the envelope, cut at the first node beyond it."""

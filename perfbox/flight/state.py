@@ -51,6 +51,11 @@ class Scenarios:
         One wind model for every scenario instead of the linear laws.
     course_deg : callable, optional
         True course [deg] at a ground distance [m], for a wind model that needs it.
+    twist_rate_deg_per_s : ndarray, optional
+        Largest rate of the winglet's twist actuator [deg/s] (inf: no limit); None: no
+        scenario has one.
+    twist_travel_deg : (ndarray, ndarray), optional
+        Lowest and highest twist the actuator can reach [deg] (±inf: the data's range).
     """
 
     isa_dev: FloatArray
@@ -62,10 +67,17 @@ class Scenarios:
     cost_index_kg_min: FloatArray
     wind_model: WindModel | None = None
     course_deg: Callable[[FloatArray], FloatArray] | None = None
+    twist_rate_deg_per_s: FloatArray | None = None
+    twist_travel_deg: tuple[FloatArray, FloatArray] | None = None
 
     @property
     def size(self) -> int:
         return int(self.isa_dev.size)
+
+    @property
+    def twist_limited(self) -> bool:
+        """Whether any scenario's twist actuator has a rate or travel limit."""
+        return self.twist_rate_deg_per_s is not None or self.twist_travel_deg is not None
 
 
 @dataclass(frozen=True)
@@ -201,6 +213,9 @@ class TrimmedNodes:
         enough); None where the model has none.
     below_idle : ndarray of bool or None
         A path whose thrust fell below idle (flown on speedbrakes at idle).
+    twist_limited : ndarray of bool or None
+        Nodes where the twist flown is held off the strategy's choice by the actuator's
+        rate or travel limit (None: no limit applied).
     inputs : object or None
         What the node model made that a later pass of these nodes at other masses can
         reuse (:meth:`NodeConditions.with_mass`; a trim model's
@@ -221,4 +236,5 @@ class TrimmedNodes:
     attitude: Attitude | None = None
     speedbrake_deg: FloatArray | None = None
     below_idle: BoolArray | None = None
+    twist_limited: BoolArray | None = None
     inputs: Any = None

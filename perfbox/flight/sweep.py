@@ -15,7 +15,11 @@ repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
 frozen. Typically 3–5 passes. The strategies choose each node's twist in
-the first :data:`TWIST_PASSES` passes; later passes keep it.
+the first :data:`TWIST_PASSES` passes; later passes keep it. With a twist
+actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
+the actuator can follow of that choice, at the latest pass's node times, and a
+scenario has converged when that twist, too, has stopped moving (by
+:data:`TWIST_TOLERANCE_DEG`).
 
 Events found at the nodes are located between them and the segment is cut
 there: a climb whose rate of climb falls below the residual rate ends where
@@ -33,6 +37,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox.flight import actuator
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -50,6 +55,8 @@ MAX_PASSES = 25
 """Passes after which a sweep stops iterating."""
 TWIST_PASSES = 2
 """Passes in which the strategies choose the twist."""
+TWIST_TOLERANCE_DEG = 1e-7
+"""Picard convergence with a twist actuator limit: largest change of a node's twist [deg]."""
 EVENT_TOLERANCE_M = 0.01 * FT
 """Bracket width at which a located ceiling stops [m]."""
 
@@ -188,13 +195,15 @@ def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int
 
 def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
             s: FloatArray, y0: NodeStates, last: IntArray, euler: bool,
-            on_event: BoolArray | None = None, guess: NodeStates | None = None
+            on_event: BoolArray | None = None, guess: NodeStates | None = None,
+            twist0: FloatArray | None = None
             ) -> tuple[NodeStates, NodeConditions, TrimmedNodes, IntArray, BoolArray, int]:
     """Iterate the sweep of one segment to its Picard tolerance.
 
     ``on_event`` (m,) marks the rows whose last node was placed on a located event;
     ``guess`` (m, K), the states of a sweep of the same nodes from a nearby start,
-    seeds the masses (shifted to this start).
+    seeds the masses (shifted to this start); ``twist0`` (m,), the twist each row
+    starts with under a twist actuator limit (NaN: free).
     """
     m, k = s.shape
     valid = np.arange(k)[None, :] <= last[:, None]
@@ -214,6 +223,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
+    limit = _Limit.of(model, scenarios, idx, twist0)
+    commanded = None
     for passes in range(1, MAX_PASSES + 1):
         sel = None if nodes is None else ~done[rows]
         prior = None
@@ -232,7 +243,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             nodes, trimmed, rates, bad = (_merge(a, b, sel) for a, b in
                                           zip((nodes, trimmed, rates, bad), part, strict=True))
         assert trimmed is not None and rates is not None and bad is not None
-        twist = trimmed.twist_deg
+        flown = twist = trimmed.twist_deg
         warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
         first = _first_bad(bad, rows, cols, (m, k))
         # A node that stops the segment with a valid trim keeps its rates, so that its own
@@ -246,6 +257,17 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         used = valid & good & (np.arange(k)[None, :] <= first[:, None])
         moved = np.where(used, np.abs(new[2] - y.mass) / MASS_TOLERANCE_KG
                          + np.abs(new[3] - y.h) / ALTITUDE_TOLERANCE_M, 0.0).max(axis=1)
+        if limit is not None and passes < TWIST_PASSES:
+            moved[:] = np.inf  # the limit applies to the strategies' final choice
+        elif limit is not None:
+            if passes == TWIST_PASSES:
+                commanded = flown
+            assert commanded is not None
+            twist = limit.follow(commanded, new[0], rows, cols, last, (m, k))
+            change = np.zeros((m, k))
+            change[rows, cols] = np.abs(twist - flown)
+            moved = np.maximum(moved, np.where(used, change, 0.0).max(axis=1)
+                               / TWIST_TOLERANCE_DEG)
         keep = done[:, None]
         y = NodeStates(*(np.where(keep, old, n) for old, n in
                          zip((y.t, y.x, y.mass, y.h), new, strict=True)))
@@ -253,7 +275,44 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         if done.all():
             break
     assert nodes is not None and trimmed is not None and bad is not None
+    if commanded is not None:
+        trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
+                          > actuator.HELD_TOLERANCE_DEG)
     return y, nodes, trimmed, first, bad, passes
+
+
+@dataclass(frozen=True)
+class _Limit:
+    """The twist actuator limits of a sweep's rows (see :mod:`perfbox.flight.actuator`)."""
+
+    start: FloatArray
+    rate: FloatArray
+    low: FloatArray
+    high: FloatArray
+
+    @classmethod
+    def of(cls, model: NodeModel, scenarios: Scenarios, idx: IntArray,
+           twist0: FloatArray | None) -> _Limit | None:
+        """The limits of the scenarios ``idx``; None when none applies."""
+        if not (model.has_winglet and scenarios.twist_limited):
+            return None
+        m = idx.size
+        rate = (np.full(m, np.inf) if scenarios.twist_rate_deg_per_s is None
+                else scenarios.twist_rate_deg_per_s[idx])
+        travel = scenarios.twist_travel_deg
+        low, high = ((np.full(m, -np.inf), np.full(m, np.inf)) if travel is None
+                     else (travel[0][idx], travel[1][idx]))
+        start = np.full(m, np.nan) if twist0 is None else np.asarray(twist0, dtype=float)
+        return cls(start=start, rate=rate, low=low, high=high)
+
+    def follow(self, commanded: FloatArray, t: FloatArray, rows: IntArray, cols: IntArray,
+               last: IntArray, shape: tuple[int, int]) -> FloatArray:
+        """The flat twist the actuator flies from the flat command, at the node times
+        ``t`` (m, K)."""
+        grid = np.full(shape, np.nan)
+        grid[rows, cols] = commanded
+        twist, _ = actuator.follow(grid, t, last, self.start, self.rate, self.low, self.high)
+        return twist[rows, cols]
 
 
 def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
@@ -364,15 +423,18 @@ def _describe(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes,
 
 def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
           start: NodeStates, s0: FloatArray, *, integrator: Integrator,
-          guess: NodeStates | None = None) -> SweptSegment:
+          guess: NodeStates | None = None, twist0: FloatArray | None = None
+          ) -> SweptSegment:
     """Fly ``segment`` for the scenarios ``idx`` from ``start`` (s0: the variable there);
-    ``guess``: the node states of an earlier sweep of the same nodes (a warm start)."""
+    ``guess``: the node states of an earlier sweep of the same nodes (a warm start);
+    ``twist0``: the twist each scenario starts with under a twist actuator limit (NaN:
+    free)."""
     euler = Integrator(integrator) is Integrator.EULER
     s = segment.grid(s0, start.x)
     m = idx.size
     last = (np.diff(s, axis=1) > 0.0).sum(axis=1) if s.shape[1] > 1 else np.zeros(m, np.intp)
     y, nodes, trimmed, first, bad, passes = _picard(segment, model, scenarios, idx, s, start,
-                                                    last, euler, guess=guess)
+                                                    last, euler, guess=guess, twist0=twist0)
     stopped = np.full(m, "", dtype=object)
     reason = np.full(m, "", dtype=object)
     hit = np.flatnonzero(first <= last)
@@ -410,7 +472,7 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
                                                 np.maximum(first - 1, 0)), last)
         on_event = np.isin(np.arange(m), climb_cut)
         y, nodes, trimmed, first2, _, more = _picard(segment, model, scenarios, idx, s, start,
-                                                     last, euler, on_event)
+                                                     last, euler, on_event, twist0=twist0)
         passes = max(passes, more)
         again = (first2 <= last) & (stopped == "")
         for r in np.flatnonzero(again):

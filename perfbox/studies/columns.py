@@ -28,7 +28,12 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from perfbox.studies.outputs import DESCENT_OUTPUTS, EMISSION_OUTPUTS, FLIGHT_OUTPUTS
+from perfbox.studies.outputs import (
+    DESCENT_OUTPUTS,
+    EMISSION_OUTPUTS,
+    FLIGHT_OUTPUTS,
+    TWIST_OUTPUTS,
+)
 from perfbox.studies.report import (
     SUMMARY_COLUMNS,
     TRIP_METRICS,
@@ -95,6 +100,9 @@ class ResultColumns:
         ``(strategy, column)`` -> float array, when the study descends (else empty):
         each strategy's trip quantities (NaN where not ok) and, for the compared
         strategies, their Δ and Δ% columns (``delta_trip_fuel_kg`` …).
+    twist_held : dict
+        Strategy -> the time on a twist actuator limit [s] of each scenario (NaN where
+        not ok), when the scenarios have a limit (else empty).
     """
 
     n: int
@@ -106,6 +114,7 @@ class ResultColumns:
     failures: pd.DataFrame = field(repr=False)
     columns: tuple[str, ...] = ()
     trip: dict[tuple[str, str], FloatArray] = field(default_factory=dict, repr=False)
+    twist_held: dict[str, FloatArray] = field(default_factory=dict, repr=False)
 
     def column(self, strategy: str, name: str) -> FloatArray:
         """A kept results column of ``strategy`` in scenario order."""
@@ -177,6 +186,7 @@ class Collector:
                 self.values[(strategy, name)] = np.full(n, np.nan)
         self.inputs: dict[str, _Input] = {}
         self.trip: dict[tuple[str, str], FloatArray] = {}
+        self.twist_held: dict[str, FloatArray] = {}
         self._failures: dict[int, pd.DataFrame] = {}
 
     def add(self, first: int, flown: pd.DataFrame) -> pd.DataFrame:
@@ -198,6 +208,12 @@ class Collector:
                     array[at] = np.where(ok, values, np.nan) if name == self.reference \
                         else values
         self._add_trip(frame, ids, strategy, status)
+        if TWIST_OUTPUTS[0] in frame:
+            held = frame[TWIST_OUTPUTS[0]].to_numpy(float)
+            for name in self.strategies:
+                rows = strategy == name
+                array = self.twist_held.setdefault(name, np.full(self.n, np.nan))
+                array[ids[rows]] = np.where(status[rows] == "ok", held[rows], np.nan)
         rows = strategy == self.strategies[0]
         at = ids[rows]
         for name in frame.columns:
@@ -230,7 +246,8 @@ class Collector:
 
     def _derived(self) -> set[str]:
         """Output columns (not inputs): the flight outputs and the compared quantities."""
-        names = set(FLIGHT_OUTPUTS) | set(EMISSION_OUTPUTS) | set(DESCENT_OUTPUTS) | {
+        names = (set(FLIGHT_OUTPUTS) | set(EMISSION_OUTPUTS) | set(DESCENT_OUTPUTS)
+                 | set(TWIST_OUTPUTS)) | {
             "cruise_fuel_kg_per_km", "cost_kg"}
         for column in EMISSION_OUTPUTS:
             species = column.removesuffix("_kg")
@@ -247,7 +264,8 @@ class Collector:
         names = tuple(dict.fromkeys(c for _, c in self.values))
         return ResultColumns(n=self.n, strategies=self.strategies, reference=self.reference,
                              ok=self.ok, values=self.values, inputs=self.inputs,
-                             failures=failures, columns=names, trip=self.trip)
+                             failures=failures, columns=names, trip=self.trip,
+                             twist_held=self.twist_held)
 
 
 def summarize_columns(columns: ResultColumns, metrics: Sequence[Metric],

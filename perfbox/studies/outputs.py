@@ -45,7 +45,9 @@ function gives them."""
 EMISSION_OUTPUTS = ("co2_kg", "h2o_kg", "so2_kg", "nox_kg", "co_kg", "hc_kg")
 """The flight's emission totals, stored after :data:`FLIGHT_OUTPUTS` (and the
 :data:`DESCENT_OUTPUTS`) when the flight function gives them."""
-OPTIONAL_OUTPUTS = (*DESCENT_OUTPUTS, *EMISSION_OUTPUTS)
+TWIST_OUTPUTS = ("twist_limited_time_s",)
+"""The time on a twist actuator limit, stored when the scenarios have one."""
+OPTIONAL_OUTPUTS = (*DESCENT_OUTPUTS, *EMISSION_OUTPUTS, *TWIST_OUTPUTS)
 
 
 def kept_outputs(columns: Iterable[str]) -> list[str]:

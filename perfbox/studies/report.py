@@ -324,6 +324,25 @@ def trip_table(values: Mapping[tuple[str, str], np.ndarray], strategies: Sequenc
     return table
 
 
+def twist_limit_table(held: Mapping[str, np.ndarray], strategies: Sequence[str]
+                      ) -> pd.DataFrame:
+    """Return the time on a twist actuator limit per strategy: mean ± std, largest and the
+    share of the runs that reach a limit at all (over the runs with status ok)."""
+    rows = {}
+    for strategy in strategies:
+        x = held.get(strategy, np.full(0, np.nan))
+        x = x[np.isfinite(x)]
+        rows[strategy] = {
+            "time on a limit [s]": format_mean_std(
+                float(np.mean(x)) if x.size else float("nan"),
+                float(np.std(x, ddof=1)) if x.size > 1 else float("nan")),
+            "largest [s]": format_number(float(x.max())) if x.size else "",
+            "runs on a limit [%]": format_number(100.0 * float(np.mean(x > 0.0)))
+            if x.size else "",
+            "n": str(x.size)}
+    return pd.DataFrame(rows).T.rename_axis("strategy")
+
+
 def spread_table(summary: pd.DataFrame, strategy: str) -> pd.DataFrame:
     """Return one strategy's statistics per quantity, formatted: mean, std, min,
     2.5 % and 97.5 % percentiles, max and the number of compared scenarios."""
@@ -453,10 +472,12 @@ def study_sections(study: Study, *, summary: pd.DataFrame, failures: pd.DataFram
                    metrics: Sequence[Metric], n_scenarios: int, figures: Sequence[str],
                    notes: Sequence[str] = (), version: str = "",
                    baseline: pd.DataFrame | None = None,
-                   trip: pd.DataFrame | None = None) -> list[ReportSection]:
+                   trip: pd.DataFrame | None = None,
+                   twist_limit: pd.DataFrame | None = None) -> list[ReportSection]:
     """Return the sections of a study report (for :func:`render_markdown` and
     :func:`render_html`); ``trip`` (:func:`trip_table`) adds the trip section of a
-    study that descends to a destination."""
+    study that descends to a destination, ``twist_limit`` (:func:`twist_limit_table`)
+    the twist actuation section of a study with a twist actuator limit."""
     summary = summary[summary["column"].isin(
         [c for m in metrics for c in (m.delta_col, m.pct_col)])]
     ref = study.reference
@@ -490,6 +511,12 @@ def study_sections(study: Study, *, summary: pd.DataFrame, failures: pd.DataFram
             "deviation over its runs with status ok; then, per compared strategy, the "
             f"difference to {ref} (Δx = x(strategy) − x({ref}), Δx [%] = 100 Δx / x({ref})) "
             "over the scenarios whose both runs are ok.",)))
+    if twist_limit is not None and len(twist_limit):
+        sections.append(ReportSection("Twist actuation", table=twist_limit, paragraphs=(
+            "The scenarios give the winglet's twist actuator a rate or travel limit: each "
+            "strategy's twist schedule is flown as the actuator can follow it. The time on a "
+            "limit is that of the flight's steps whose twist is held off the strategy's "
+            "choice at both ends (runs with status ok).",)))
     sections += [ReportSection(f"Spread: {s}", table=spread_table(summary, s)) for s in compared]
     sections.append(ReportSection(
         "Runs not ok", table=failures.set_index("scenario_id") if len(failures) else None,

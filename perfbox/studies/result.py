@@ -53,6 +53,9 @@ class StudyResult:
     trip : pandas.DataFrame or None
         The trip figures of a study that descends to a destination
         (:func:`perfbox.studies.report.trip_table`; None otherwise).
+    twist_limit : pandas.DataFrame or None
+        The time on a twist actuator limit per strategy
+        (:func:`perfbox.studies.report.twist_limit_table`), when the scenarios have one.
     """
 
     study: Study
@@ -67,6 +70,7 @@ class StudyResult:
     analysis: Analysis | None = field(repr=False, default=None)
     baseline: pd.DataFrame | None = field(repr=False, default=None)
     trip: pd.DataFrame | None = field(repr=False, default=None)
+    twist_limit: pd.DataFrame | None = field(repr=False, default=None)
 
     @cached_property
     def results(self) -> pd.DataFrame:
@@ -101,7 +105,8 @@ class StudyResult:
             n_scenarios=self.n_scenarios, figures=own, notes=self.notes,
             version=__version__,
             baseline=(self.baseline if self.baseline is not None else report.baseline_table(
-                self.results, self.metrics, self.study.reference)), trip=self.trip)
+                self.results, self.metrics, self.study.reference)), trip=self.trip,
+            twist_limit=self.twist_limit)
         if self.analysis is not None:
             sections += uncertainty.sections(self.analysis, list(self.figures))
         return sections

@@ -389,10 +389,12 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
         {m.column: columns.column(definition.reference, m.column) for m in metrics})
     trip = (report.trip_table(columns.trip, definition.strategies, definition.reference)
             if columns.trip else None)
+    twist_limit = (report.twist_limit_table(columns.twist_held, definition.strategies)
+                   if columns.twist_held else None)
     result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, summary=summary,
                          failures=columns.failures, figures=figures, histories=histories,
                          out=directory, notes=tuple(notes), analysis=analysed,
-                         baseline=baseline, trip=trip)
+                         baseline=baseline, trip=trip, twist_limit=twist_limit)
     if directory is not None:
         result.write(directory)
     return result

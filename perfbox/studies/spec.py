@@ -36,10 +36,7 @@ FLIGHT_FIELDS = (*PROFILE_FIELDS,
 """Scenario columns passed to ``fly_batch`` (besides ``strategy``)."""
 WIND_UNCERTAINTY_FIELDS = ("wind_scale", "wind_direction_deg")
 """Fields that scale and turn the study's wind columns (:func:`apply_wind_uncertainty`)."""
-STORED_FIELDS = ("twist_rate_deg_per_s",)
-"""Fields sampled and stored with the scenario but not passed to ``fly_batch`` (which
-has no twist-actuator rate limit yet)."""
-SCENARIO_FIELDS = (*FLIGHT_FIELDS, "mass_lb", *WIND_UNCERTAINTY_FIELDS, *STORED_FIELDS)
+SCENARIO_FIELDS = (*FLIGHT_FIELDS, "mass_lb", *WIND_UNCERTAINTY_FIELDS)
 """Fields a study's ``[scenario]`` section may give."""
 
 INTEGRATORS = tuple(i.value for i in Integrator)
@@ -93,6 +90,8 @@ _SANITY = {
     "wind_scale": Bound(0.0, 5.0, "-"),
     "wind_direction_deg": Bound(-360.0, 360.0, "deg"),
     "twist_rate_deg_per_s": Bound(0.0, math.inf, "deg/s", low_open=True),
+    "twist_min_deg": Bound(-math.inf, math.inf, "deg"),
+    "twist_max_deg": Bound(-math.inf, math.inf, "deg"),
     "destination_elevation_ft": Bound(-2000.0, 20000.0, "ft"),
     "descent_decel_vs_fpm": Bound(-6000.0, 0.0, "ft/min"),
     "approach_alt_agl_ft": Bound(0.0, 10000.0, "ft"),

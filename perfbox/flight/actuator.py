@@ -1,0 +1,67 @@
+"""The winglet's twist actuator: the twist it can follow of a strategy's choice.
+
+A strategy chooses each node's twist on its own (:mod:`perfbox.trim.twist`);
+an actuator moves at a limited rate between travel stops. Along a segment's
+nodes, in flight order, the twist flown is the commanded one clipped to the
+travel stops and to what the rate allows since the previous node::
+
+    ξ_j = clip(ξ*_j, ξ_{j-1} − r |t_j − t_{j-1}|, ξ_{j-1} + r |t_j − t_{j-1}|)
+
+(the actuator follows its command at full rate until it reaches it: the
+response of a rate-limited servo to a changing command). The first node of a
+segment starts from the twist its previous segment ended with; the first node
+of a flight from its own command.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+HELD_TOLERANCE_DEG = 1e-9
+"""A node whose twist differs from its command by more than this is held by a limit [deg]."""
+
+
+def follow(commanded_deg: FloatArray, t_s: FloatArray, last: npt.NDArray[np.intp],
+           start_deg: FloatArray, rate_deg_per_s: FloatArray, low_deg: FloatArray,
+           high_deg: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """The twist an actuator flies along the nodes of a segment, and where a limit holds it.
+
+
+    Parameters
+    ----------
+    commanded_deg : ndarray, shape (m, K)
+        The strategy's twist at each node [deg], rows in flight order.
+    t_s : ndarray, shape (m, K)
+        Time at each node [s] (a segment swept backwards in time counts its steps
+        by their duration).
+    last : ndarray of int, shape (m,)
+        Each row's last node; the nodes after it are left as commanded.
+    start_deg : ndarray, shape (m,)
+        Twist when the segment begins [deg]; NaN: free (the first node as commanded).
+    rate_deg_per_s : ndarray, shape (m,)
+        Largest twist rate [deg/s] (inf: no limit).
+    low_deg, high_deg : ndarray, shape (m,)
+        Travel stops [deg] (±inf: none).
+
+    Returns
+    -------
+    twist_deg : ndarray, shape (m, K)
+    held : ndarray of bool, shape (m, K)
+        Nodes where the twist is off its command (on a rate or travel limit).
+    """
+    commanded = np.clip(commanded_deg, low_deg[:, None], high_deg[:, None])
+    out = commanded.copy()
+    start = np.where(np.isfinite(start_deg), start_deg, commanded[:, 0])
+    out[:, 0] = np.clip(start, low_deg, high_deg)
+    for j in range(1, out.shape[1]):  # a loop over the nodes, every scenario at once
+        reach = rate_deg_per_s * np.abs(t_s[:, j] - t_s[:, j - 1])
+        wanted = np.where(np.isfinite(commanded[:, j]), commanded[:, j], out[:, j - 1])
+        step = np.clip(wanted - out[:, j - 1], -reach, reach)
+        active = j <= last
+        out[active, j] = out[active, j - 1] + step[active]
+    held = np.abs(out - commanded_deg) > HELD_TOLERANCE_DEG
+    return out, held
