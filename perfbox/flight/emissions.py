@@ -17,6 +17,7 @@ NaN NOx, CO and HC.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,23 @@ HISTORY_COLUMNS = (*(f"ei_{s}_g_per_kg" for s in BFFM2_SPECIES), *(f"{s}_kg" for
 """Columns added to a flight history: BFFM2 indices [g/kg] and the emitted masses so far [kg]."""
 SUMMARY_COLUMNS = tuple(f"{s}_kg" for s in SPECIES)
 """Summary columns: each species' emitted mass over the flight [kg]."""
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """What a swept segment's emissions are made of: its nodes (flat, with their rows,
+    columns and scenarios), the fuel burned to each within it [kg], the fuel flow per
+    engine [kg/s], altitude [ft] and Mach."""
+
+    ids: npt.NDArray[np.intp]
+    rows: npt.NDArray[np.intp]
+    cols: npt.NDArray[np.intp]
+    shape: tuple[int, int]
+    burned: FloatArray
+    inner: npt.NDArray[np.bool_]
+    fuel_flow: FloatArray
+    altitude_ft: FloatArray
+    mach: FloatArray
 
 
 class EmissionsHistory(History):
@@ -70,40 +88,63 @@ class EmissionsHistory(History):
         self.totals = {s: np.zeros(n) for s in BFFM2_SPECIES}
         self.node_chunks: list[FloatArray] = []
         self.node_final: dict[int, FloatArray] = {}
+        self._pending: list[_Segment] = []
 
     def record(self, sw: SweptSegment, fuel0: FloatArray) -> None:
         r, k = sw.rows, sw.cols
         if r.size:
+            # kept for one evaluation of the indices over every segment (see _evaluate)
             c = sw.nodes.condition
-            ids = sw.idx[r]
-            ei = emission_indices(
-                self.data, fuel_flow_kgps=sw.trimmed.fuel_flow / self.engine_count,
-                altitude_ft=c.altitude / FT, mach=c.mach, isa_dev_K=self.isa_dev_K[ids],
-                relative_humidity=self.relative_humidity)
-            burned = sw.y.mass[r, 0] - sw.y.mass[r, k]  # within the segment
-            same = np.zeros(r.size, dtype=bool)
-            same[1:] = r[1:] == r[:-1]
-            dm = np.zeros(r.size)
-            dm[1:] = np.diff(burned)
-            ends = np.append(np.flatnonzero(~same)[1:] - 1, r.size - 1)
-            grid = np.zeros(sw.s.shape)  # (rows, nodes): each row summed on its own
-            cum = {}
-            for s in BFFM2_SPECIES:
-                inc = np.zeros(r.size)
-                inc[1:] = 0.5 * (ei[s][1:] + ei[s][:-1]) * dm[1:]
-                inc[~same] = 0.0
-                grid[:] = 0.0
-                grid[r, k] = inc
-                cum[s] = self.totals[s][ids] + np.cumsum(grid, axis=1)[r, k]
-                self.totals[s][ids[ends]] = cum[s][ends]
-            if self.enabled:
-                values = np.stack([*(1e3 * ei[s] for s in BFFM2_SPECIES),
-                                   *(cum[s] for s in BFFM2_SPECIES)], axis=1)
-                inner = k < sw.last[r]
-                self.node_chunks.append(values[inner])
-                for j in np.flatnonzero(~inner):
-                    self.node_final[int(ids[j])] = values[j]
+            self._pending.append(_Segment(
+                ids=sw.idx[r], rows=r, cols=k, shape=sw.s.shape,
+                burned=sw.y.mass[r, 0] - sw.y.mass[r, k], inner=k < sw.last[r],
+                fuel_flow=sw.trimmed.fuel_flow / self.engine_count,
+                altitude_ft=c.altitude / FT, mach=c.mach))
         super().record(sw, fuel0)
+
+    def _evaluate(self) -> None:
+        """The indices at every recorded node in one evaluation, then each segment's
+        emitted masses in the order flown (the totals run on from segment to segment)."""
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        ids = np.concatenate([p.ids for p in pending])
+        ei_all = emission_indices(
+            self.data, fuel_flow_kgps=np.concatenate([p.fuel_flow for p in pending]),
+            altitude_ft=np.concatenate([p.altitude_ft for p in pending]),
+            mach=np.concatenate([p.mach for p in pending]), isa_dev_K=self.isa_dev_K[ids],
+            relative_humidity=self.relative_humidity)
+        offset = 0
+        for p in pending:
+            size = p.ids.size
+            ei = {s: ei_all[s][offset:offset + size] for s in BFFM2_SPECIES}
+            offset += size
+            self._integrate(p, ei)
+
+    def _integrate(self, p: _Segment, ei: dict[str, FloatArray]) -> None:
+        """One segment's emitted masses by the trapezoidal rule over its fuel burned."""
+        r, k, ids = p.rows, p.cols, p.ids
+        same = np.zeros(r.size, dtype=bool)
+        same[1:] = r[1:] == r[:-1]
+        dm = np.zeros(r.size)
+        dm[1:] = np.diff(p.burned)
+        ends = np.append(np.flatnonzero(~same)[1:] - 1, r.size - 1)
+        grid = np.zeros(p.shape)  # (rows, nodes): each row summed on its own
+        cum = {}
+        for s in BFFM2_SPECIES:
+            inc = np.zeros(r.size)
+            inc[1:] = 0.5 * (ei[s][1:] + ei[s][:-1]) * dm[1:]
+            inc[~same] = 0.0
+            grid[:] = 0.0
+            grid[r, k] = inc
+            cum[s] = self.totals[s][ids] + np.cumsum(grid, axis=1)[r, k]
+            self.totals[s][ids[ends]] = cum[s][ends]
+        if self.enabled:
+            values = np.stack([*(1e3 * ei[s] for s in BFFM2_SPECIES),
+                               *(cum[s] for s in BFFM2_SPECIES)], axis=1)
+            self.node_chunks.append(values[p.inner])
+            for j in np.flatnonzero(~p.inner):
+                self.node_final[int(ids[j])] = values[j]
 
     def extra_columns(self) -> tuple[str, ...]:
         return HISTORY_COLUMNS if self.enabled else ()
@@ -112,6 +153,7 @@ class EmissionsHistory(History):
         """The BFFM2 indices and emitted masses of the history ``rows`` (same order)."""
         if not self.enabled:
             return None
+        self._evaluate()
         chunks = list(self.node_chunks)
         chunks.extend(v[None, :] for _, v in sorted(self.node_final.items()))
         width = 2 * len(BFFM2_SPECIES)
@@ -124,6 +166,7 @@ class EmissionsHistory(History):
 
     def summary(self, fuel_kg: FloatArray) -> dict[str, FloatArray]:
         """Each species' total [kg] per scenario, given the fuel burned [kg]."""
+        self._evaluate()
         ei = emission_indices(self.data, fuel_flow_kgps=1.0, altitude_ft=0.0, mach=0.0)
         out: dict[str, Any] = {f"{s}_kg": float(ei[s]) * np.asarray(fuel_kg, dtype=float)
                                for s in ("co2", "h2o", "so2")}

@@ -173,28 +173,34 @@ def _run(
     seq = Sequence(model.nodes, scenarios, p, steps, model.guard, flights,
                    history, None if marks is None else Passages(marks, n))
     fly_profile(seq)
-    summary = profile_summary(seq, frame.index)
+    columns = profile_summary(seq)
+    # the columns added here, each before or after its place in the profile's summary: the
+    # frame is then built once
+    before: dict[str, dict[str, Any]] = {"status": {}}
+    after: dict[str, dict[str, Any]] = {}
     ci = scenarios.cost_index_kg_min
-    summary.insert(summary.columns.get_loc("status"), "cost_kg",
-                   summary["fuel_kg"] + ci * summary["time_s"] / MINUTE)
-    summary.insert(summary.columns.get_loc("cost_kg"), "cost_index_kg_min", ci)
-    for name, values in history.summary(summary["fuel_kg"].to_numpy()).items():
-        summary.insert(summary.columns.get_loc("cost_index_kg_min"), name, values)
+    before["status"].update(history.summary(columns["fuel_kg"]))
+    before["status"]["cost_index_kg_min"] = ci
+    before["status"]["cost_kg"] = columns["fuel_kg"] + ci * columns["time_s"] / MINUTE
     if history.twist_limit:
-        summary.insert(summary.columns.get_loc("final_mass_kg") + 1, "twist_limited_time_s",
-                       np.where(flights.status == "ok", seq.twist_limited_time(), np.nan))
+        after["final_mass_kg"] = {"twist_limited_time_s": np.where(
+            flights.status == "ok", seq.twist_limited_time(), np.nan)}
     if route is not None:
         for point in ("toc", "tod"):
-            if f"{point}_distance_km" not in summary:
+            if f"{point}_distance_km" not in columns:
                 continue
-            where = summary[f"{point}_distance_km"].to_numpy()
+            where = columns[f"{point}_distance_km"]
             lat, lon = np.full(n, np.nan), np.full(n, np.nan)
             ok = np.isfinite(where)
             if np.any(ok):
                 lat[ok], lon[ok] = route.position_at(np.clip(where[ok], 0.0, route.length_km))
-            at = summary.columns.get_loc(f"{point}_distance_km") + 1
-            summary.insert(at, f"{point}_lon_deg", lon)
-            summary.insert(at, f"{point}_lat_deg", lat)
+            after[f"{point}_distance_km"] = {f"{point}_lat_deg": lat, f"{point}_lon_deg": lon}
+    ordered: dict[str, Any] = {}
+    for name, values in columns.items():
+        ordered.update(before.get(name, {}))
+        ordered[name] = values
+        ordered.update(after.get(name, {}))
+    summary = pd.DataFrame(ordered, index=frame.index)
     frames = seq.history.frames() if histories else []
     if seq.descent is not None:
         frames = [configuration_columns(f) for f in frames]

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
 
 from perfbox import atmosphere as atm
 from perfbox.flight.approach import configurations
@@ -109,8 +108,8 @@ def fly_profile(seq: Sequence) -> None:
     f.status[run] = "ok"
 
 
-def summary(seq: Sequence, index: pd.Index) -> pd.DataFrame:
-    """The summary columns of every scenario (without the cost).
+def summary(seq: Sequence) -> dict[str, Any]:
+    """The summary columns of every scenario (without the cost), in their order.
 
     When the batch descends, the descent columns (:data:`DESCENT_COLUMNS`) follow
     and the cruise runs from the TOC to the TOD (NaN for a scenario that does not
@@ -138,7 +137,7 @@ def summary(seq: Sequence, index: pd.Index) -> pd.DataFrame:
         "status": f.status.astype(str), "error": f.error.astype(str),
     }
     if rec is None:
-        return pd.DataFrame(data, index=index)
+        return data
     ok = (f.status == "ok") & np.isfinite(rec.tod["t"])
     nan = np.full(f.t.size, np.nan)
     extra = {
@@ -158,7 +157,7 @@ def summary(seq: Sequence, index: pd.Index) -> pd.DataFrame:
         ordered[name] = values
         for extra_name in after.get(name, ()):
             ordered[extra_name] = extra[extra_name]
-    return pd.DataFrame(ordered, index=index)
+    return ordered
 
 
 DESCENT_COLUMNS = ("descent_time_s", "descent_distance_km", "descent_fuel_kg", "trip_time_s",
