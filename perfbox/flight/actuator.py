@@ -15,8 +15,12 @@ of a flight from its own command.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
+
+from perfbox.flight.state import Scenarios
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -65,3 +69,40 @@ def follow(commanded_deg: FloatArray, t_s: FloatArray, last: npt.NDArray[np.intp
         out[active, j] = out[active, j - 1] + step[active]
     held = np.abs(out - commanded_deg) > HELD_TOLERANCE_DEG
     return out, held
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The twist actuator limits of the rows of a sweep: each row's starting twist [deg]
+    (NaN: free), largest rate [deg/s] and travel stops [deg]."""
+
+    start: FloatArray
+    rate: FloatArray
+    low: FloatArray
+    high: FloatArray
+
+    @classmethod
+    def of(cls, has_winglet: bool, scenarios: Scenarios, idx: npt.NDArray[np.intp],
+           twist0: FloatArray | None) -> Limits | None:
+        """The limits of the scenarios ``idx`` (``twist0``: their starting twist); None when
+        none applies (no winglet, or no scenario of the batch has a limit)."""
+        if not (has_winglet and scenarios.twist_limited):
+            return None
+        m = idx.size
+        rate = (np.full(m, np.inf) if scenarios.twist_rate_deg_per_s is None
+                else scenarios.twist_rate_deg_per_s[idx])
+        travel = scenarios.twist_travel_deg
+        low, high = ((np.full(m, -np.inf), np.full(m, np.inf)) if travel is None
+                     else (travel[0][idx], travel[1][idx]))
+        start = np.full(m, np.nan) if twist0 is None else np.asarray(twist0, dtype=float)
+        return cls(start=start, rate=rate, low=low, high=high)
+
+    def follow(self, commanded: FloatArray, t: FloatArray, rows: npt.NDArray[np.intp],
+               cols: npt.NDArray[np.intp], last: npt.NDArray[np.intp],
+               shape: tuple[int, int]) -> FloatArray:
+        """The flat twist the actuator flies from the flat command, at the node times
+        ``t`` (m, K)."""
+        grid = np.full(shape, np.nan)
+        grid[rows, cols] = commanded
+        twist, _ = follow(grid, t, last, self.start, self.rate, self.low, self.high)
+        return twist[rows, cols]

@@ -223,7 +223,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
-    limit = _Limit.of(model, scenarios, idx, twist0)
+    limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
     commanded = None
     for passes in range(1, MAX_PASSES + 1):
         sel = None if nodes is None else ~done[rows]
@@ -279,40 +279,6 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
                           > actuator.HELD_TOLERANCE_DEG)
     return y, nodes, trimmed, first, bad, passes
-
-
-@dataclass(frozen=True)
-class _Limit:
-    """The twist actuator limits of a sweep's rows (see :mod:`perfbox.flight.actuator`)."""
-
-    start: FloatArray
-    rate: FloatArray
-    low: FloatArray
-    high: FloatArray
-
-    @classmethod
-    def of(cls, model: NodeModel, scenarios: Scenarios, idx: IntArray,
-           twist0: FloatArray | None) -> _Limit | None:
-        """The limits of the scenarios ``idx``; None when none applies."""
-        if not (model.has_winglet and scenarios.twist_limited):
-            return None
-        m = idx.size
-        rate = (np.full(m, np.inf) if scenarios.twist_rate_deg_per_s is None
-                else scenarios.twist_rate_deg_per_s[idx])
-        travel = scenarios.twist_travel_deg
-        low, high = ((np.full(m, -np.inf), np.full(m, np.inf)) if travel is None
-                     else (travel[0][idx], travel[1][idx]))
-        start = np.full(m, np.nan) if twist0 is None else np.asarray(twist0, dtype=float)
-        return cls(start=start, rate=rate, low=low, high=high)
-
-    def follow(self, commanded: FloatArray, t: FloatArray, rows: IntArray, cols: IntArray,
-               last: IntArray, shape: tuple[int, int]) -> FloatArray:
-        """The flat twist the actuator flies from the flat command, at the node times
-        ``t`` (m, K)."""
-        grid = np.full(shape, np.nan)
-        grid[rows, cols] = commanded
-        twist, _ = actuator.follow(grid, t, last, self.start, self.rate, self.low, self.high)
-        return twist[rows, cols]
 
 
 def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
