@@ -265,10 +265,10 @@ def test_report_dpi_and_scenario_count_are_bounded(tmp_path):
 
 
 def test_report_md_escapes_html_in_the_study_name(tmp_path):
-    from perfbox.studies import report
+    from perfbox.studies import render
 
-    text = report.render_markdown("Study <script>alert(1)</script>",
-                                  [report.ReportSection(title="<b>", paragraphs=("a<b",))],
+    text = render.render_markdown("Study <script>alert(1)</script>",
+                                  [render.ReportSection(title="<b>", paragraphs=("a<b",))],
                                   figure_files={})
     assert "<script>" not in text and "&lt;script&gt;" in text and "<b>" not in text
 

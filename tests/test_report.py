@@ -12,9 +12,9 @@ from matplotlib.figure import Figure
 from scipy import stats
 
 from perfbox.plots.figures import figure_to_png
-from perfbox.studies import figures, report
+from perfbox.studies import figures, render, report
+from perfbox.studies.render import ReportSection
 from perfbox.studies.report import (
-    ReportSection,
     compare,
     metrics_for,
     summarize,
@@ -133,7 +133,7 @@ def test_mean_std_format(mean, std, text):
 def test_markdown_table_escapes_and_aligns():
     frame = pd.DataFrame({"a|b": ["x|y", "two\nlines"], "n": [1.5, np.nan]},
                          index=pd.Index(["r1", "r2"], name="row"))
-    lines = report.markdown_table(frame).splitlines()
+    lines = render.markdown_table(frame).splitlines()
     assert lines[0] == "| row | a\\|b | n |"
     assert lines[1] == "|---|---|---|"
     assert lines[2] == "| r1 | x\\|y | 1.5 |" and lines[3] == "| r2 | two lines |  |"
@@ -153,13 +153,13 @@ def test_pretty_tables_hold_the_summary_numbers():
 def test_html_is_self_contained_and_escaped():
     png = figure_to_png(Figure(figsize=(1, 1)), dpi=20)
     table = pd.DataFrame({"error": ["<script>alert(1)</script>"]})
-    page = report.render_html("T <1>", [
+    page = render.render_html("T <1>", [
         ReportSection("S", paragraphs=("a < b",), table=table),
         ReportSection("F", figure="fig", caption="cap")], images={"fig": png})
     assert "<script>" not in page and "&lt;script&gt;" in page and "T &lt;1&gt;" in page
     data = re.search(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page).group(1)
     assert base64.b64decode(data) == png and png.startswith(PNG_SIGNATURE)
-    markdown = report.render_markdown("T", [ReportSection("F", figure="fig", caption="cap")],
+    markdown = render.render_markdown("T", [ReportSection("F", figure="fig", caption="cap")],
                                       figure_files={"fig": "fig.png"})
     assert "![cap](fig.png)" in markdown
 

@@ -29,7 +29,8 @@ from perfbox.plots import distributions as plots
 from perfbox.studies.columns import ResultColumns
 from perfbox.studies.figures import strategy_colors
 from perfbox.studies.outputs import FLIGHT_OUTPUTS
-from perfbox.studies.report import Metric, ReportSection
+from perfbox.studies.render import ReportSection
+from perfbox.studies.report import Metric
 from perfbox.studies.spec import WIND_ERROR_COLUMNS, Study
 from perfbox.studies.statistics import best_interval, running_mean, sobol_indices
 from perfbox.studies.statistics import standardised_regression as src

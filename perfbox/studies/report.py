@@ -1,4 +1,4 @@
-"""Study reports: statistics, tables (CSV, Markdown, HTML), figures and atomic writes.
+"""Study reports: the compared quantities, statistics, tables, CSV files and sections.
 
 Everything here works on plain pandas DataFrames (a study's results, one row per
 scenario × strategy, and its tidy summary, one row per strategy × quantity with
@@ -17,16 +17,14 @@ when both runs have status ``"ok"`` (:func:`compare`). The summary gives per
 strategy and quantity the count, mean, sample standard deviation (ddof = 1),
 min, max and the 2.5 / 97.5 % percentiles (linear, as ``Series.quantile``).
 
-Figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot
-state, no display needed). Every file is written atomically: a temporary file
-in the target directory, flushed to disk, then ``os.replace`` over the target,
-so that an interrupted run never leaves a half-written file.
+The sections of a study report (:func:`study_sections`) are rendered to Markdown
+and HTML by :mod:`perfbox.studies.render`. Every file is written atomically: a
+temporary file in the target directory, flushed to disk, then ``os.replace`` over
+the target, so that an interrupted run never leaves a half-written file.
 """
 
 from __future__ import annotations
 
-import base64
-import html
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from perfbox.files import atomic_write_text
+from perfbox.studies.render import ReportSection
 from perfbox.units import MINUTE
 
 if TYPE_CHECKING:
@@ -353,106 +352,6 @@ def spread_table(summary: pd.DataFrame, strategy: str) -> pd.DataFrame:
         table[title] = [format_number(v) for v in part[column]]
     table["n"] = [str(int(v)) for v in part["n"]]
     return table
-
-
-def md_text(text: object) -> str:
-    """Text for Markdown with ``&``, ``<`` and ``>`` as entities, so that a study
-    name or an error message holding ``<script>`` stays text when the report
-    is rendered to HTML."""
-    return html.escape(str(text), quote=False)
-
-
-def _cell(value: object) -> str:
-    text = "" if value is None else str(value)
-    if isinstance(value, float) and not np.isfinite(value):
-        text = ""
-    return md_text(" ".join(text.split())).replace("|", "\\|")
-
-
-def markdown_table(frame: pd.DataFrame, *, index: bool = True) -> str:
-    """Render a DataFrame as a GitHub-flavoured Markdown table."""
-    headers = ([str(frame.index.name or "")] if index else []) + [str(c) for c in frame.columns]
-    rows = []
-    for label, row in zip(frame.index, frame.itertuples(index=False), strict=True):
-        rows.append(([_cell(label)] if index else []) + [_cell(v) for v in row])
-    lines = ["| " + " | ".join(_cell(h) for h in headers) + " |",
-             "|" + "|".join(["---"] * len(headers)) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-# ----------------------------------------------------------------------------- reports
-
-@dataclass(frozen=True)
-class ReportSection:
-    """One section of a report: paragraphs, key/value items, a table or a figure."""
-
-    title: str
-    paragraphs: tuple[str, ...] = ()
-    items: tuple[tuple[str, str], ...] = ()
-    table: pd.DataFrame | None = None
-    figure: str | None = None
-    caption: str = ""
-
-
-def render_markdown(title: str, sections: Sequence[ReportSection], *,
-                    figure_files: Mapping[str, str]) -> str:
-    """Render a report as Markdown; figures link to ``figure_files[name]``.
-
-    Every text (title, paragraphs, items, table cells, captions) has ``&``,
-    ``<``, ``>`` written as entities (:func:`md_text`): no raw HTML passes through.
-    """
-    esc = md_text
-    out = [f"# {esc(title)}", ""]
-    for section in sections:
-        out += [f"## {esc(section.title)}", ""]
-        for paragraph in section.paragraphs:
-            out += [esc(paragraph), ""]
-        if section.items:
-            out += [f"- **{esc(key)}**: {esc(value)}" for key, value in section.items] + [""]
-        if section.table is not None:
-            out += [markdown_table(section.table), ""]
-        if section.figure is not None and section.figure in figure_files:
-            caption = esc(section.caption or section.figure)
-            out += [f"![{caption}]({figure_files[section.figure]})", ""]
-            if section.caption:
-                out += [f"*{esc(section.caption)}*", ""]
-    return "\n".join(out)
-
-
-_CSS = """
-body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 70em; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em 0; font-size: 0.9em; }
-th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
-th { background: #eee; }
-img { max-width: 100%; }
-figcaption { font-style: italic; margin-bottom: 1.5em; }
-"""
-
-
-def render_html(title: str, sections: Sequence[ReportSection], *,
-                images: Mapping[str, bytes]) -> str:
-    """Render a self-contained HTML report; figures are embedded as base64 PNG."""
-    esc = html.escape
-    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-           f"<title>{esc(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
-           f"<h1>{esc(title)}</h1>"]
-    for section in sections:
-        out.append(f"<h2>{esc(section.title)}</h2>")
-        out += [f"<p>{esc(p)}</p>" for p in section.paragraphs]
-        if section.items:
-            out.append("<ul>")
-            out += [f"<li><b>{esc(k)}</b>: {esc(v)}</li>" for k, v in section.items]
-            out.append("</ul>")
-        if section.table is not None:
-            out.append(section.table.to_html(escape=True, na_rep="", border=0))
-        if section.figure is not None and section.figure in images:
-            data = base64.b64encode(images[section.figure]).decode("ascii")
-            alt = esc(section.caption or section.figure)
-            out += ["<figure>", f'<img alt="{alt}" src="data:image/png;base64,{data}">',
-                    f"<figcaption>{esc(section.caption)}</figcaption>", "</figure>"]
-    out += ["</body>", "</html>", ""]
-    return "\n".join(out)
 
 
 FIGURE_TITLES = {

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from perfbox import files
 from perfbox.plots.figures import figure_to_png
 from perfbox.studies import analysis as uncertainty
-from perfbox.studies import report
+from perfbox.studies import render, report
 from perfbox.studies.analysis import Analysis
 from perfbox.studies.outputs import FIGURE_RECORD, HISTORIES, write_results_csv
 from perfbox.studies.report import Metric, metrics_for
@@ -98,7 +98,7 @@ class StudyResult:
         return report.mean_std_table(self.summary[self.summary["column"].isin(kept)],
                                      compared_strategies(self.study))
 
-    def _sections(self) -> list[report.ReportSection]:
+    def _sections(self) -> list[render.ReportSection]:
         own = [name for name in self.figures if name not in uncertainty.FIGURES]
         sections = report.study_sections(
             self.study, summary=self.summary, failures=self.failures, metrics=self.metrics,
@@ -113,7 +113,7 @@ class StudyResult:
 
     def to_markdown(self) -> str:
         """Return the report as Markdown (figures linked as ``<name>.png``)."""
-        return report.render_markdown(
+        return render.render_markdown(
             f"Study {self.study.name}", self._sections(),
             figure_files={name: f"{name}.png" for name in self.figures})
 
@@ -127,7 +127,7 @@ class StudyResult:
         return text
 
     def _html(self, images: Mapping[str, bytes]) -> str:
-        return report.render_html(f"Study {self.study.name}", self._sections(), images=images)
+        return render.render_html(f"Study {self.study.name}", self._sections(), images=images)
 
     def write(self, out: str | Path) -> None:
         """Write ``results.csv, summary.csv`` (with an analysis also ``intervals.csv,
