@@ -8,6 +8,8 @@ costs the strategy what it should (measured margins on stated scenarios).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -203,3 +205,24 @@ def test_a_study_with_a_sampled_rate_reports_the_time_on_the_limit(tmp_path):
         assert float(result.twist_limit.loc[strategy, "largest [s]"]) == pytest.approx(
             rows["twist_limited_time_s"].max(), rel=1e-3)
     assert "## Twist actuation" in (tmp_path / "run" / "report.md").read_text()
+
+
+def test_a_ceiling_under_a_slow_actuator_is_located_with_the_twist_it_can_reach(ac):
+    """The ceiling is where the rate of climb, at the twist the actuator reaches there, is the
+    residual 300 ft/min (measured: 300.07 ft/min; the located node's twist is followed from
+    the previous node's over the step's Euler time, the re-swept segment's over its
+    integrated time). The slow twist cannot reach the free climb's choice: the ceiling is
+    lower (measured 37,315 ft against 37,542 ft), and no warning leaks from the optimiser's
+    infinite objectives near the ceiling."""
+    profile = perfbox.FlightProfile(cas2_kt=290.0, mach=0.77, cruise_alt_ft=41000.0,
+                                    cruise_distance_km=100.0)
+    free = perfbox.fly(ac, profile, mass_kg=34000.0, strategy="min_time")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        slow = perfbox.fly(ac, profile, mass_kg=34000.0, strategy="min_time",
+                           twist_rate_deg_per_s=0.002)
+    assert slow.summary["status"] == "ceiling"
+    assert slow.history["roc_fpm"].iloc[-1] == pytest.approx(300.0, abs=0.5)
+    assert slow.summary["toc_alt_ft"] < free.summary["toc_alt_ft"] - 100.0
+    dt, dtwist = _rates(slow.history)
+    assert np.all(dtwist <= 0.002 * dt + 2e-7)

@@ -308,18 +308,33 @@ def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
 
 
 def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
-             base: NodeStates, rates: FloatArray, h: FloatArray, euler: bool) -> TrimmedNodes:
+             base: NodeStates, rates: FloatArray, h: FloatArray, euler: bool,
+             held: tuple[actuator.Limits, FloatArray] | None = None) -> TrimmedNodes:
     """The trim at altitude ``h`` above node ``base`` (rates ``rates`` per metre there), at the
     mass the segment's quadrature gives it: Euler from ``base``, or the trapezoidal rule with
-    the rate at ``h`` itself (one fixed-point step on the mass)."""
+    the rate at ``h`` itself (one fixed-point step on the mass). ``held``: the twist actuator
+    limits of the rows and their twist at ``base`` [deg], which the strategies' choice at
+    ``h`` is followed from."""
     r = np.arange(idx.size)
     dh = h - base.h
 
     def trim(mass: FloatArray) -> TrimmedNodes:
         at = NodeStates(t=base.t + rates[0] * dh, x=base.x + rates[1] * dh, mass=mass, h=h)
         nodes = node_conditions(segment, scenarios, idx, r, h, at)
-        return model.trim_nodes(nodes, segment.law(r), scenarios=scenarios, twist_deg=None,
-                                choose_twist=True, warm_start=None)
+        law = segment.law(r)
+        trimmed = model.trim_nodes(nodes, law, scenarios=scenarios, twist_deg=None,
+                                   choose_twist=True, warm_start=None)
+        if held is None:
+            return trimmed
+        limits, twist_base = held
+        reach = limits.rate * np.abs(rates[0] * dh)
+        command = np.clip(trimmed.twist_deg, limits.low, limits.high)
+        twist = np.clip(command, twist_base - reach, twist_base + reach)
+        if np.array_equal(twist, trimmed.twist_deg):
+            return trimmed
+        warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
+        return model.trim_nodes(nodes, law, scenarios=scenarios, twist_deg=twist,
+                                choose_twist=False, warm_start=warm)
 
     trimmed = trim(base.mass + rates[2] * dh)
     if euler:
@@ -342,8 +357,10 @@ def _take(container: Any, keep: BoolArray) -> Any:
 
 def _locate_ceiling(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
                     s: FloatArray, y: NodeStates, rates: FloatArray, k: IntArray,
-                    roc: FloatArray, euler: bool) -> FloatArray:
-    """Altitude where the rate of climb equals the residual rate, between nodes k-1 and k."""
+                    roc: FloatArray, euler: bool,
+                    held: tuple[actuator.Limits, FloatArray] | None = None) -> FloatArray:
+    """Altitude where the rate of climb equals the residual rate, between nodes k-1 and k
+    (``held``: see :func:`_trim_at`)."""
     r = np.arange(idx.size)
     lo, hi = s[r, k - 1], s[r, k]
     f_lo = roc[0] - segment.residual_roc
@@ -358,7 +375,7 @@ def _locate_ceiling(segment: Climb, model: NodeModel, scenarios: Scenarios, idx:
         # keep the brackets shrinking: bisect when the secant hugs an end
         h = np.where((h - lo < 0.05 * (hi - lo)) | (hi - h < 0.05 * (hi - lo)),
                      0.5 * (lo + hi), h)
-        trimmed = _trim_at(segment, model, scenarios, idx, base, rates, h, euler)
+        trimmed = _trim_at(segment, model, scenarios, idx, base, rates, h, euler, held)
         fh = np.where(trimmed.converged, trimmed.roc_p - segment.residual_roc, -np.inf)
         above = fh >= 0.0
         lo, f_lo = np.where(above, h, lo), np.where(above, fh, f_lo)
@@ -426,9 +443,11 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
                                                            trimmed.roc_p[jbad], np.nan)))
             rates = np.stack(segment.rates(trimmed, nodes, _rows(last)))[:, jprev][:3]
             sub = replace(segment, speed=segment.speed[climb_cut], end=segment.end[climb_cut])
+            limits = actuator.Limits.of(model.has_winglet, scenarios, idx[climb_cut], None)
+            held = None if limits is None else (limits, trimmed.twist_deg[jprev])
             h_cut = _locate_ceiling(sub, model, scenarios, idx[climb_cut], s[climb_cut],
                                     NodeStates(*(a[climb_cut] for a in (y.t, y.x, y.mass, y.h))),
-                                    rates, k, roc, euler)
+                                    rates, k, roc, euler, held)
             for r, kk, h in zip(climb_cut, k, h_cut, strict=True):
                 s[r, kk:] = h
         for r in cut:

@@ -157,9 +157,10 @@ def _parabola_vertex(x: FloatArray, f: FloatArray, *, extend: float = 0.0) -> Fl
     """
     x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
     f0, f1, f2 = f[:, 0], f[:, 1], f[:, 2]
-    num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
-    den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+    # an objective may be infinite (no climb at a candidate): such rows take the best point
     with np.errstate(divide="ignore", invalid="ignore"):
+        num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
+        den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
         vertex = x1 - 0.5 * num / den
     best = np.take_along_axis(x, np.argmin(f, axis=1)[:, None], axis=1)[:, 0]
     convex = np.isfinite(vertex) & (den * ((x2 - x1) * (x1 - x0)) > 0) & np.all(np.isfinite(f),
