@@ -10,7 +10,9 @@ any exceeds ``--rtol`` (1e-9 by default) or a status differs.
 The set: climbs and climb + cruise flights over the study ranges, with ΔISA,
 CG, tail wind and its gradient, crosswind, a step climb, a dV/dt acceleration,
 a cruise below the crossover, a ceiling, every strategy and both integrators,
-and a route with a wind model that needs the course.
+and a route with a wind model that needs the course; whole flights that descend
+to a destination (idle, a descending deceleration, the strategies, the
+CYUL-KDCA arrival, VNAV constraints).
 """
 
 from __future__ import annotations
@@ -86,6 +88,46 @@ def flights() -> dict[str, pd.DataFrame]:
                    name="abcd")
     out["route_linear"], out["waypoints_lin"] = perfbox.fly_batch(ac, base.iloc[:8].drop(
         columns=["total_distance_km"]), route=route2, waypoints=True)
+    out.update(descents(ac, base))
+    return out
+
+
+ARRIVAL = """ident,lat,lon,alt_constraint,speed_kt,elevation_ft
+CYUL,N45°27.80,W73°45.90,,,
+SLK,N44°23.07,W74°12.27,,,
+RKA,N42°27.48,W75°14.35,,,
+LVZ,N41°16.37,W75°41.37,,,
+TESTA,39.45,-76.55,{constraint},{speed},
+KDCA,N38°51.13,W77°02.26,,,15
+"""
+
+
+def descents(ac: object, base: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """Whole flights: descents to a destination (idle, a descending deceleration, the
+    strategies), the CYUL-KDCA arrival, and routes with VNAV constraints on its last leg."""
+    import perfbox
+    from perfbox.flight.route import Route, builtin_route
+
+    out: dict[str, pd.DataFrame] = {}
+    mixed = ("fixed", "min_time", "max_distance", "min_fuel", "min_cost")
+    elevation = np.array([0.0, 300.0, 1000.0])[np.arange(len(base)) % 3]
+    flights = base.drop(index=5).assign(total_distance_km=900.0,
+                                        destination_elevation_ft=elevation[:len(base) - 1])
+    out["descent"] = perfbox.fly_batch(ac, flights)
+    out["descent_mix"] = perfbox.fly_batch(ac, flights.iloc[:15].assign(
+        strategy=[mixed[i % 5] for i in range(15)], cost_index_kg_min=10.0))
+    out["descent_vs"] = perfbox.fly_batch(ac, flights.iloc[:8].assign(
+        cruise_alt_ft=27000.0, descent_cas_kt=300.0, descent_decel_vs_fpm=-1000.0))
+    calm = base.drop(index=5).iloc[:6].drop(columns=["total_distance_km", "wind_tail_kt",
+                                       "wind_gradient_kt_per_ft", "wind_cross_kt"])
+    out["kdca"] = perfbox.fly_batch(ac, calm, route=builtin_route("cyul_kdca_arrival"))
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, constraint, speed in (("vnav_below", "below 9000", "240"),
+                                        ("vnav_above", "above 11000", "")):
+            path = Path(tmp) / f"{name}.csv"
+            path.write_text(ARRIVAL.format(constraint=constraint, speed=speed),
+                            encoding="utf-8")
+            out[name] = perfbox.fly_batch(ac, calm, route=Route.from_csv(path))
     return out
 
 
