@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight.descent import ApproachDecel, PathDescent, end_cas
+from perfbox.flight.descent import ApproachDecel, MassProfile, PathDescent, end_cas, warm_start
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.state import Scenarios
 from perfbox.flight.sweep import SweptSegment, sweep
@@ -52,13 +52,14 @@ def approach_speed(configs: Any, mass_kg: FloatArray) -> FloatArray:
 
 
 def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: NodeStates,
-                      plan: Any, low: FloatArray, guess: list[Any] | None = None
+                      plan: Any, low: FloatArray,
+                      guess: list[MassProfile | None] | None = None
                       ) -> tuple[list[SweptSegment], NodeStates, FloatArray,
                                  npt.NDArray[np.object_]]:
     """Sweep the final and the approach deceleration of ``idx`` up from the threshold.
 
     ``low`` is the CAS [m/s] the deceleration starts from (forwards); ``guess``, the
-    node states of an earlier sweep of each of the two (a warm start). Returns the
+    burnt mass of an earlier sweep of each of the two (a warm start). Returns the
     swept segments (bottom-up), the state and CAS at the approach altitude and per
     row the first failure ('' if none).
     """
@@ -76,7 +77,8 @@ def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: Nod
     swept = []
     g = [None, None] if guess is None else guess
     sw = sweep(final, seq.model, scenarios, idx, bottom, bottom.h, integrator=st.integrator,
-               guess=g[0])
+               guess=warm_start(final, bottom.h, bottom.x, g[0]),
+               max_passes=st.picard_passes)
     swept.append(sw)
     bad = sw.stopped != ""
     reason[bad] = sw.reason[bad]
@@ -87,7 +89,7 @@ def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: Nod
                         step=APPROACH_STEP_FACTOR * st.accel,
                         configs=configs)
     sw = sweep(dec, seq.model, scenarios, idx, state, cas, integrator=st.integrator,
-               guess=g[1])
+               guess=warm_start(dec, cas, state.x, g[1]), max_passes=st.picard_passes)
     swept.append(sw)
     bad = (sw.stopped != "") & (reason == "")
     reason[bad] = sw.reason[bad]

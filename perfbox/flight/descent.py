@@ -230,6 +230,54 @@ def decel(label: str, start_cas: FloatArray, vs: FloatArray, step: float) -> Dec
 
 # ------------------------------------------------------------ swept segments
 
+@dataclass(frozen=True)
+class MassProfile:
+    """The fuel burnt along a swept segment, per row, against the segment's variable: a
+    warm start for a later sweep of the same segment kind over nearby nodes.
+
+    ``burnt`` (m, K) is each node's mass minus the row's first node's [kg], at the
+    variable ``s`` (m, K), valid up to ``last``.
+    """
+
+    s: FloatArray
+    burnt: FloatArray
+    last: IntArray
+
+    @classmethod
+    def of(cls, sw: SweptSegment) -> MassProfile:
+        return cls(s=sw.s, burnt=sw.y.mass - sw.y.mass[:, :1], last=sw.last)
+
+    def take(self, rows: IntArray) -> MassProfile:
+        return MassProfile(s=self.s[rows], burnt=self.burnt[rows], last=self.last[rows])
+
+    def at(self, s: FloatArray) -> FloatArray:
+        """The burnt mass [kg] at the variable ``s`` (m, K'), linear between this profile's
+        nodes and beyond its ends along its end steps."""
+        m, k = self.s.shape
+        valid = np.arange(k)[None, :] <= self.last[:, None]
+        below = ((self.s[:, None, :] <= s[:, :, None]) & valid[:, None, :]).sum(axis=2)
+        lo = np.clip(below - 1, 0, np.maximum(self.last - 1, 0)[:, None])
+        hi = np.minimum(lo + 1, self.last[:, None])
+        r = np.arange(m)[:, None]
+        s_lo, s_hi = self.s[r, lo], self.s[r, hi]
+        span = s_hi - s_lo
+        w = np.where(span > 0.0, (s - s_lo) / np.where(span > 0.0, span, 1.0), 0.0)
+        return (1.0 - w) * self.burnt[r, lo] + w * self.burnt[r, hi]
+
+
+def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: MassProfile | None
+               ) -> NodeStates | None:
+    """A sweep's guess of the masses at the nodes of ``segment`` swept from ``s0`` (at the
+    distance ``x0``) [m]: the burnt mass of an ``earlier`` sweep of it, on these nodes
+    (None: no guess)."""
+    if earlier is None:
+        return None
+    s = segment.grid(s0, x0)
+    burnt = earlier.at(s)
+    zero = np.zeros_like(burnt)
+    return NodeStates(t=zero, x=zero, mass=burnt, h=zero)
+
+
 def end_cas(sw: SweptSegment, before: FloatArray) -> FloatArray:
     """The CAS at each row's last node (``before`` where the segment has no extent)."""
     r = np.arange(sw.idx.size)

@@ -54,6 +54,7 @@ class Steps:
     integrator: Integrator = Integrator.TRAPEZOIDAL
     residual_roc: float = 300 * FPM
     altitude_nodes: tuple[float, ...] = ()  # of the node model's data [m]
+    picard_passes: int | None = None  # most Picard passes of a sweep (None: converged)
 
 
 @dataclass(frozen=True)

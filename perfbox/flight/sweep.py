@@ -188,9 +188,10 @@ def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int
 
 def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
             s: FloatArray, y0: NodeStates, last: IntArray, euler: bool,
-            on_event: BoolArray | None = None, guess: NodeStates | None = None
+            on_event: BoolArray | None = None, guess: NodeStates | None = None,
+            max_passes: int = MAX_PASSES
             ) -> tuple[NodeStates, NodeConditions, TrimmedNodes, IntArray, BoolArray, int]:
-    """Iterate the sweep of one segment to its Picard tolerance.
+    """Iterate the sweep of one segment to its Picard tolerance (or ``max_passes``).
 
     ``on_event`` (m,) marks the rows whose last node was placed on a located event;
     ``guess`` (m, K), the states of a sweep of the same nodes from a nearby start,
@@ -214,7 +215,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
-    for passes in range(1, MAX_PASSES + 1):
+    for passes in range(1, max_passes + 1):
         sel = None if nodes is None else ~done[rows]
         prior = None
         if reuse and nodes is not None and trimmed is not None:
@@ -364,15 +365,19 @@ def _describe(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes,
 
 def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
           start: NodeStates, s0: FloatArray, *, integrator: Integrator,
-          guess: NodeStates | None = None) -> SweptSegment:
+          guess: NodeStates | None = None, max_passes: int | None = None) -> SweptSegment:
     """Fly ``segment`` for the scenarios ``idx`` from ``start`` (s0: the variable there);
-    ``guess``: the node states of an earlier sweep of the same nodes (a warm start)."""
+    ``guess``: the node states of an earlier sweep of the same nodes (a warm start);
+    ``max_passes``: the most Picard passes (None: :data:`MAX_PASSES`; fewer give an
+    estimate, not converged to the tolerance)."""
+    most = MAX_PASSES if max_passes is None else max_passes
     euler = Integrator(integrator) is Integrator.EULER
     s = segment.grid(s0, start.x)
     m = idx.size
     last = (np.diff(s, axis=1) > 0.0).sum(axis=1) if s.shape[1] > 1 else np.zeros(m, np.intp)
     y, nodes, trimmed, first, bad, passes = _picard(segment, model, scenarios, idx, s, start,
-                                                    last, euler, guess=guess)
+                                                    last, euler, guess=guess,
+                                                    max_passes=most)
     stopped = np.full(m, "", dtype=object)
     reason = np.full(m, "", dtype=object)
     hit = np.flatnonzero(first <= last)
@@ -410,7 +415,8 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
                                                 np.maximum(first - 1, 0)), last)
         on_event = np.isin(np.arange(m), climb_cut)
         y, nodes, trimmed, first2, _, more = _picard(segment, model, scenarios, idx, s, start,
-                                                     last, euler, on_event)
+                                                     last, euler, on_event,
+                                                     max_passes=most)
         passes = max(passes, more)
         again = (first2 <= last) & (stopped == "")
         for r in np.flatnonzero(again):

@@ -41,7 +41,15 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.flight import vnav
 from perfbox.flight.approach import approach_backward
-from perfbox.flight.descent import decel, end_cas, forward, idle_descent, subset
+from perfbox.flight.descent import (
+    MassProfile,
+    decel,
+    end_cas,
+    forward,
+    idle_descent,
+    subset,
+    warm_start,
+)
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.sequence import Sequence, level
 from perfbox.flight.state import wind_at
@@ -57,9 +65,11 @@ TOD_MASS_TOLERANCE = 5e-7
 """Relative mismatch of the cruise's and the descent's masses at the TOD at which the
 iteration stops [-]."""
 MAX_TOD_ITERATIONS = 10
+"""Iterations of the landing mass after which a scenario fails."""
 COARSE = 5.0
 """Step multiplier of the coarse descent that makes the first guess of the landing mass."""
-"""Iterations of the landing mass after which a scenario fails."""
+COARSE_PASSES = 1
+"""Picard passes of each segment of the coarse descent (an estimate, not converged)."""
 DESCENT_MARGIN_NM_PER_FT = 5.0 / 1000.0
 """Ground distance [NM] per foot of descent kept between the end of the first cruise
 sweep and the destination (an idle descent needs about 3 NM per 1,000 ft)."""
@@ -139,14 +149,15 @@ def descent_scenarios(scenarios: Any) -> Any:
 
 def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
              mach: FloatArray, plan: DescentPlan, vnav_marks: Any = None,
-             tod_x: FloatArray | None = None, guess: list[Any] | None = None
+             tod_x: FloatArray | None = None, guess: list[MassProfile] | None = None
              ) -> tuple[list[SweptSegment], NodeStates, npt.NDArray[np.object_]]:
     """Sweep the descent of scenarios ``idx`` up from ``bottom`` to the cruise level ``top`` [m].
 
     With a route's constraints ``vnav_marks`` (idents, constraints, waypoint
     distances [m]) the path honours those between ``tod_x`` [m] and the bottom
-    (:mod:`perfbox.flight.vnavpath`). ``guess``: the node states of an earlier
+    (:mod:`perfbox.flight.vnavpath`). ``guess``: the burnt mass along an earlier
     iteration's segments, in order (a warm start; the unconstrained path only).
+    ``seq.steps.picard_passes`` caps each sweep's Picard passes (an estimate).
     Returns the swept segments (bottom-up), the state at the top and per scenario
     the first failure ('' if none).
     """
@@ -170,10 +181,11 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
             seq, scenarios, idx, bottom, plan, low,
             None if guess is None else [next(seeds, None), next(seeds, None)])
 
-    def fly(segment: Any, s0: FloatArray) -> None:
+    def fly(segment: Any, s0: FloatArray, extra: int = 0) -> None:
         nonlocal state, cas
+        most = None if st.picard_passes is None else st.picard_passes + extra
         sw = sweep(segment, seq.model, scenarios, idx, state, s0, integrator=st.integrator,
-                   guess=next(seeds, None))
+                   guess=warm_start(segment, s0, state.x, next(seeds, None)), max_passes=most)
         bad = (sw.stopped != "") & (reason == "")
         reason[bad] = sw.reason[bad]
         swept.append(sw)
@@ -184,8 +196,10 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
                      st.climb, st.altitude_nodes), state.h)
     start_cas = np.where(high_cruise, plan.cas[idx], np.maximum(cas_top, low))
     vs = np.where(high_cruise, plan.decel_vs[idx], 0.0)
+    # a descending deceleration's altitudes come out of its first pass: an estimate takes
+    # one pass more
     fly(decel("decel_10k", start_cas, vs, st.accel if not np.any(vs) else 0.5 * st.accel),
-        cas)
+        cas, int(np.any(vs)))
     above = (state.h > top + 1.0 * FT) & (reason == "")
     reason[above] = [f"decel_10k: the deceleration at descent_decel_vs_fpm = {v / FPM:.6g} "
                      f"ft/min to {c / KT:.6g} kt would begin at {h / FT:.0f} ft, above the "
@@ -216,15 +230,18 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
     burn = np.where(flown > 10e3, (f.mass0[idx] - f.toc["fuel"][idx] - f.mass[idx])
                     / np.maximum(flown, 1.0), 0.0)
     coarse = replace(seq, steps=replace(seq.steps, climb=COARSE * seq.steps.climb,
-                                        accel=COARSE * seq.steps.accel, altitude_nodes=()))
+                                        accel=COARSE * seq.steps.accel, altitude_nodes=(),
+                                        picard_passes=COARSE_PASSES))
     guess = NodeStates(t=np.zeros(idx.size), x=end[idx], mass=f.mass[idx], h=plan.bottom[idx])
     vn = record.constraints
-    _, top, _ = backward(coarse, idx, guess, cut.h, mach, plan, vn, cut.x)
+    first, top, _ = backward(coarse, idx, guess, cut.h, mach, plan, vn, cut.x)
     tod_x = top.x.copy()
     fuel = top.mass - guess.mass
     landing = f.mass[idx] - burn * np.maximum(top.x - f.x[idx], 0.0) - fuel
     todo = np.arange(idx.size)
-    seeds: list[Any] | None = None
+    # the first full descent starts each segment's masses from the coarse one's burn
+    seeds = None if vn is not None else [MassProfile.of(sw) for sw in first]
+    cruise_seed: MassProfile | None = None
     for it in range(1, MAX_TOD_ITERATIONS + 1):
         sub = idx[todo]
         bottom = NodeStates(t=np.zeros(sub.size), x=end[sub], mass=landing[todo],
@@ -233,8 +250,10 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
                                       tod_x[todo], seeds)
         tod_x[todo] = top.x
         start = NodeStates(*(a[todo] for a in (cut.t, cut.x, cut.mass, cut.h)))
-        cruise = sweep(level("cruise", mach[todo], top.x, seq.steps, _marks(seq)), seq.model,
-                       seq.scenarios, sub, start, start.x, integrator=seq.steps.integrator)
+        tail = level("cruise", mach[todo], top.x, seq.steps, _marks(seq))
+        cruise = sweep(tail, seq.model, seq.scenarios, sub, start, start.x,
+                       integrator=seq.steps.integrator,
+                       guess=warm_start(tail, start.x, start.x, cruise_seed))
         reached = cruise.end()
         mismatch = reached.mass - top.mass
         short = (top.x < start.x - 1e-6) & (reason == "")
@@ -261,9 +280,8 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
         landing[todo] = landing[todo] + mismatch
         # the next iteration starts each segment's masses from this one's (its rows)
         keep = np.flatnonzero(~done)
-        seeds = None if vn is not None else [
-            NodeStates(*(a[keep] for a in (sw.y.t, sw.y.x, sw.y.mass, sw.y.h)))
-            for sw in swept]
+        seeds = None if vn is not None else [MassProfile.of(sw).take(keep) for sw in swept]
+        cruise_seed = MassProfile.of(cruise).take(keep)
         todo = todo[~done]
         if todo.size == 0:
             break

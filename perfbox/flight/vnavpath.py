@@ -176,7 +176,7 @@ class Path:
         start = NodeStates(*(a[rows] for a in (self.state.t, self.state.x, self.state.mass,
                                                self.state.h)))
         sw = sweep(segment, self.seq.model, self.scenarios, self.idx[rows], start, s0,
-                   integrator=st.integrator)
+                   integrator=st.integrator, max_passes=st.picard_passes)
         bad = (sw.stopped != "") & (self.reason[rows] == "")
         self.reason[rows[bad]] = sw.reason[bad]
         return sw
