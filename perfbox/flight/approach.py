@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight.descent import ApproachDecel, MassProfile, PathDescent, end_cas, warm_start
+from perfbox.flight.descent import ApproachDecel, PathDescent, Seed, end_cas, warm_start
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.state import Scenarios
 from perfbox.flight.sweep import SweptSegment, sweep
@@ -53,7 +53,7 @@ def approach_speed(configs: Any, mass_kg: FloatArray) -> FloatArray:
 
 def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: NodeStates,
                       plan: Any, low: FloatArray,
-                      guess: list[MassProfile | None] | None = None
+                      guess: list[Seed | None] | None = None
                       ) -> tuple[list[SweptSegment], NodeStates, FloatArray,
                                  npt.NDArray[np.object_]]:
     """Sweep the final and the approach deceleration of ``idx`` up from the threshold.
@@ -77,7 +77,7 @@ def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: Nod
     swept = []
     g = [None, None] if guess is None else guess
     sw = sweep(final, seq.model, scenarios, idx, bottom, bottom.h, integrator=st.integrator,
-               guess=warm_start(final, bottom.h, bottom.x, g[0]),
+               **warm_start(final, bottom.h, bottom.x, g[0]),
                max_passes=st.picard_passes)
     swept.append(sw)
     bad = sw.stopped != ""
@@ -89,7 +89,7 @@ def approach_backward(seq: Any, scenarios: Scenarios, idx: IntArray, bottom: Nod
                         step=APPROACH_STEP_FACTOR * st.accel,
                         configs=configs)
     sw = sweep(dec, seq.model, scenarios, idx, state, cas, integrator=st.integrator,
-               guess=warm_start(dec, cas, state.x, g[1]), max_passes=st.picard_passes)
+               **warm_start(dec, cas, state.x, g[1]), max_passes=st.picard_passes)
     swept.append(sw)
     bad = (sw.stopped != "") & (reason == "")
     reason[bad] = sw.reason[bad]

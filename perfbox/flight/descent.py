@@ -231,28 +231,39 @@ def decel(label: str, start_cas: FloatArray, vs: FloatArray, step: float) -> Dec
 # ------------------------------------------------------------ swept segments
 
 @dataclass(frozen=True)
-class MassProfile:
-    """The fuel burnt along a swept segment, per row, against the segment's variable: a
-    warm start for a later sweep of the same segment kind over nearby nodes.
+class Seed:
+    """What a swept segment leaves for a later sweep of the same segment over nearby
+    nodes (a warm start): per row, against the segment's variable, the fuel burnt along
+    it and the solved trim unknowns.
 
-    ``burnt`` (m, K) is each node's mass minus the row's first node's [kg], at the
-    variable ``s`` (m, K), valid up to ``last``.
+    ``s`` (m, K) is the variable at the nodes, valid up to ``last``; ``burnt`` (m, K)
+    each node's mass minus the row's first node's [kg]; ``unknowns`` (3, m, K) the trim
+    unknowns there (None: none).
     """
 
     s: FloatArray
     burnt: FloatArray
     last: IntArray
+    unknowns: FloatArray | None = None
 
     @classmethod
-    def of(cls, sw: SweptSegment) -> MassProfile:
-        return cls(s=sw.s, burnt=sw.y.mass - sw.y.mass[:, :1], last=sw.last)
+    def of(cls, sw: SweptSegment) -> Seed:
+        attitude = sw.trimmed.attitude
+        unknowns = None
+        if attitude is not None:
+            unknowns = np.full((3, *sw.s.shape), np.nan)
+            unknowns[:, sw.rows, sw.cols] = attitude.warm_start
+        return cls(s=sw.s, burnt=sw.y.mass - sw.y.mass[:, :1], last=sw.last,
+                   unknowns=unknowns)
 
-    def take(self, rows: IntArray) -> MassProfile:
-        return MassProfile(s=self.s[rows], burnt=self.burnt[rows], last=self.last[rows])
+    def take(self, rows: IntArray) -> Seed:
+        """The seed of the rows ``rows`` only."""
+        return Seed(s=self.s[rows], burnt=self.burnt[rows], last=self.last[rows],
+                    unknowns=None if self.unknowns is None else self.unknowns[:, rows])
 
-    def at(self, s: FloatArray) -> FloatArray:
-        """The burnt mass [kg] at the variable ``s`` (m, K'), linear between this profile's
-        nodes and beyond its ends along its end steps."""
+    def at(self, s: FloatArray, values: FloatArray) -> FloatArray:
+        """``values`` (…, m, K) given at this seed's nodes, at the variable ``s`` (m, K'):
+        linear between the nodes and beyond the ends along the end steps."""
         m, k = self.s.shape
         valid = np.arange(k)[None, :] <= self.last[:, None]
         below = ((self.s[:, None, :] <= s[:, :, None]) & valid[:, None, :]).sum(axis=2)
@@ -262,20 +273,26 @@ class MassProfile:
         s_lo, s_hi = self.s[r, lo], self.s[r, hi]
         span = s_hi - s_lo
         w = np.where(span > 0.0, (s - s_lo) / np.where(span > 0.0, span, 1.0), 0.0)
-        return (1.0 - w) * self.burnt[r, lo] + w * self.burnt[r, hi]
+        return (1.0 - w) * values[..., r, lo] + w * values[..., r, hi]
 
 
-def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: MassProfile | None
-               ) -> NodeStates | None:
-    """A sweep's guess of the masses at the nodes of ``segment`` swept from ``s0`` (at the
-    distance ``x0``) [m]: the burnt mass of an ``earlier`` sweep of it, on these nodes
-    (None: no guess)."""
+def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: Seed | None
+               ) -> dict[str, Any]:
+    """The warm start of a sweep of ``segment`` from ``s0`` (at the distance ``x0`` [m])
+    out of an ``earlier`` sweep of it, as keywords of :func:`~perfbox.flight.sweep.sweep`:
+    the masses and the trims' starting points at its nodes, from the earlier burn and
+    trim unknowns (nothing without an earlier sweep)."""
     if earlier is None:
-        return None
+        return {}
     s = segment.grid(s0, x0)
-    burnt = earlier.at(s)
+    burnt = earlier.at(s, earlier.burnt)
     zero = np.zeros_like(burnt)
-    return NodeStates(t=zero, x=zero, mass=burnt, h=zero)
+    out: dict[str, Any] = {"guess": NodeStates(t=zero, x=zero, mass=burnt, h=zero)}
+    if earlier.unknowns is not None:
+        last = (np.diff(s, axis=1) > 0.0).sum(axis=1)
+        valid = np.arange(s.shape[1])[None, :] <= last[:, None]
+        out["unknowns"] = earlier.at(s, earlier.unknowns)[:, valid]
+    return out
 
 
 def end_cas(sw: SweptSegment, before: FloatArray) -> FloatArray:

@@ -189,13 +189,14 @@ def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int
 def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
             s: FloatArray, y0: NodeStates, last: IntArray, euler: bool,
             on_event: BoolArray | None = None, guess: NodeStates | None = None,
-            max_passes: int = MAX_PASSES
+            max_passes: int = MAX_PASSES, unknowns: FloatArray | None = None
             ) -> tuple[NodeStates, NodeConditions, TrimmedNodes, IntArray, BoolArray, int]:
     """Iterate the sweep of one segment to its Picard tolerance (or ``max_passes``).
 
     ``on_event`` (m,) marks the rows whose last node was placed on a located event;
     ``guess`` (m, K), the states of a sweep of the same nodes from a nearby start,
-    seeds the masses (shifted to this start).
+    seeds the masses (shifted to this start); ``unknowns`` (3, n), the solved trim
+    unknowns of such a sweep at the same n valid nodes, the first pass's Newton start.
     """
     m, k = s.shape
     valid = np.arange(k)[None, :] <= last[:, None]
@@ -211,7 +212,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         y = replace(y, mass=guess.mass - guess.mass[:, :1] + y0.mass[:, None])
     start = np.stack((y0.t, y0.x, y0.mass, y0.h))
     done = np.zeros(m, dtype=bool)
-    twist = warm = None
+    twist = None
+    warm = unknowns if unknowns is not None and unknowns.shape[-1] == rows.size else None
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
@@ -365,11 +367,13 @@ def _describe(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes,
 
 def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
           start: NodeStates, s0: FloatArray, *, integrator: Integrator,
-          guess: NodeStates | None = None, max_passes: int | None = None) -> SweptSegment:
+          guess: NodeStates | None = None, max_passes: int | None = None,
+          unknowns: FloatArray | None = None) -> SweptSegment:
     """Fly ``segment`` for the scenarios ``idx`` from ``start`` (s0: the variable there);
     ``guess``: the node states of an earlier sweep of the same nodes (a warm start);
     ``max_passes``: the most Picard passes (None: :data:`MAX_PASSES`; fewer give an
-    estimate, not converged to the tolerance)."""
+    estimate, not converged to the tolerance); ``unknowns``: that sweep's solved trim
+    unknowns at the same valid nodes (the first pass's Newton start)."""
     most = MAX_PASSES if max_passes is None else max_passes
     euler = Integrator(integrator) is Integrator.EULER
     s = segment.grid(s0, start.x)
@@ -377,7 +381,7 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
     last = (np.diff(s, axis=1) > 0.0).sum(axis=1) if s.shape[1] > 1 else np.zeros(m, np.intp)
     y, nodes, trimmed, first, bad, passes = _picard(segment, model, scenarios, idx, s, start,
                                                     last, euler, guess=guess,
-                                                    max_passes=most)
+                                                    max_passes=most, unknowns=unknowns)
     stopped = np.full(m, "", dtype=object)
     reason = np.full(m, "", dtype=object)
     hit = np.flatnonzero(first <= last)

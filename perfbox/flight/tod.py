@@ -42,7 +42,7 @@ from perfbox import atmosphere as atm
 from perfbox.flight import vnav
 from perfbox.flight.approach import approach_backward
 from perfbox.flight.descent import (
-    MassProfile,
+    Seed,
     decel,
     end_cas,
     forward,
@@ -149,7 +149,7 @@ def descent_scenarios(scenarios: Any) -> Any:
 
 def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
              mach: FloatArray, plan: DescentPlan, vnav_marks: Any = None,
-             tod_x: FloatArray | None = None, guess: list[MassProfile] | None = None
+             tod_x: FloatArray | None = None, guess: list[Seed] | None = None
              ) -> tuple[list[SweptSegment], NodeStates, npt.NDArray[np.object_]]:
     """Sweep the descent of scenarios ``idx`` up from ``bottom`` to the cruise level ``top`` [m].
 
@@ -185,7 +185,7 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
         nonlocal state, cas
         most = None if st.picard_passes is None else st.picard_passes + extra
         sw = sweep(segment, seq.model, scenarios, idx, state, s0, integrator=st.integrator,
-                   guess=warm_start(segment, s0, state.x, next(seeds, None)), max_passes=most)
+                   **warm_start(segment, s0, state.x, next(seeds, None)), max_passes=most)
         bad = (sw.stopped != "") & (reason == "")
         reason[bad] = sw.reason[bad]
         swept.append(sw)
@@ -240,8 +240,8 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
     landing = f.mass[idx] - burn * np.maximum(top.x - f.x[idx], 0.0) - fuel
     todo = np.arange(idx.size)
     # the first full descent starts each segment's masses from the coarse one's burn
-    seeds = None if vn is not None else [MassProfile.of(sw) for sw in first]
-    cruise_seed: MassProfile | None = None
+    seeds = None if vn is not None else [Seed.of(sw) for sw in first]
+    cruise_seed: Seed | None = None
     for it in range(1, MAX_TOD_ITERATIONS + 1):
         sub = idx[todo]
         bottom = NodeStates(t=np.zeros(sub.size), x=end[sub], mass=landing[todo],
@@ -253,7 +253,7 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
         tail = level("cruise", mach[todo], top.x, seq.steps, _marks(seq))
         cruise = sweep(tail, seq.model, seq.scenarios, sub, start, start.x,
                        integrator=seq.steps.integrator,
-                       guess=warm_start(tail, start.x, start.x, cruise_seed))
+                       **warm_start(tail, start.x, start.x, cruise_seed))
         reached = cruise.end()
         mismatch = reached.mass - top.mass
         short = (top.x < start.x - 1e-6) & (reason == "")
@@ -280,8 +280,8 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
         landing[todo] = landing[todo] + mismatch
         # the next iteration starts each segment's masses from this one's (its rows)
         keep = np.flatnonzero(~done)
-        seeds = None if vn is not None else [MassProfile.of(sw).take(keep) for sw in swept]
-        cruise_seed = MassProfile.of(cruise).take(keep)
+        seeds = None if vn is not None else [Seed.of(sw).take(keep) for sw in swept]
+        cruise_seed = Seed.of(cruise).take(keep)
         todo = todo[~done]
         if todo.size == 0:
             break
