@@ -280,14 +280,15 @@ def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: Seed | Non
                ) -> dict[str, Any]:
     """The warm start of a sweep of ``segment`` from ``s0`` (at the distance ``x0`` [m])
     out of an ``earlier`` sweep of it, as keywords of :func:`~perfbox.flight.sweep.sweep`:
-    the masses and the trims' starting points at its nodes, from the earlier burn and
-    trim unknowns (nothing without an earlier sweep)."""
+    its nodes, and the masses and the trims' starting points there from the earlier burn
+    and trim unknowns (nothing without an earlier sweep)."""
     if earlier is None:
         return {}
     s = segment.grid(s0, x0)
     burnt = earlier.at(s, earlier.burnt)
     zero = np.zeros_like(burnt)
-    out: dict[str, Any] = {"guess": NodeStates(t=zero, x=zero, mass=burnt, h=zero)}
+    out: dict[str, Any] = {"guess": NodeStates(t=zero, x=zero, mass=burnt, h=zero),
+                           "grid": s}
     if earlier.unknowns is not None:
         last = (np.diff(s, axis=1) > 0.0).sum(axis=1)
         valid = np.arange(s.shape[1])[None, :] <= last[:, None]

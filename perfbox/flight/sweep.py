@@ -368,15 +368,17 @@ def _describe(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes,
 def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
           start: NodeStates, s0: FloatArray, *, integrator: Integrator,
           guess: NodeStates | None = None, max_passes: int | None = None,
-          unknowns: FloatArray | None = None) -> SweptSegment:
+          unknowns: FloatArray | None = None, grid: FloatArray | None = None
+          ) -> SweptSegment:
     """Fly ``segment`` for the scenarios ``idx`` from ``start`` (s0: the variable there);
     ``guess``: the node states of an earlier sweep of the same nodes (a warm start);
     ``max_passes``: the most Picard passes (None: :data:`MAX_PASSES`; fewer give an
     estimate, not converged to the tolerance); ``unknowns``: that sweep's solved trim
-    unknowns at the same valid nodes (the first pass's Newton start)."""
+    unknowns at the same valid nodes (the first pass's Newton start); ``grid``: the
+    segment's nodes ``segment.grid(s0, start.x)`` where the caller has them."""
     most = MAX_PASSES if max_passes is None else max_passes
     euler = Integrator(integrator) is Integrator.EULER
-    s = segment.grid(s0, start.x)
+    s = segment.grid(s0, start.x) if grid is None else grid
     m = idx.size
     last = (np.diff(s, axis=1) > 0.0).sum(axis=1) if s.shape[1] > 1 else np.zeros(m, np.intp)
     y, nodes, trimmed, first, bad, passes = _picard(segment, model, scenarios, idx, s, start,

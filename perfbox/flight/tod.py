@@ -149,8 +149,8 @@ def descent_scenarios(scenarios: Any) -> Any:
 
 def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
              mach: FloatArray, plan: DescentPlan, vnav_marks: Any = None,
-             tod_x: FloatArray | None = None, guess: list[Seed] | None = None
-             ) -> tuple[list[SweptSegment], NodeStates, npt.NDArray[np.object_]]:
+             tod_x: FloatArray | None = None, guess: list[Seed | None] | None = None
+             ) -> tuple[list[SweptSegment | None], NodeStates, npt.NDArray[np.object_]]:
     """Sweep the descent of scenarios ``idx`` up from ``bottom`` to the cruise level ``top`` [m].
 
     With a route's constraints ``vnav_marks`` (idents, constraints, waypoint
@@ -158,8 +158,9 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
     (:mod:`perfbox.flight.vnavpath`). ``guess``: the burnt mass along an earlier
     iteration's segments, in order (a warm start; the unconstrained path only).
     ``seq.steps.picard_passes`` caps each sweep's Picard passes (an estimate).
-    Returns the swept segments (bottom-up), the state at the top and per scenario
-    the first failure ('' if none).
+    Returns the swept segments (bottom-up; None for a segment of no extent in any
+    row, not flown), the state at the top and per scenario the first failure ('' if
+    none).
     """
     st = seq.steps
     scenarios = descent_scenarios(seq.scenarios)
@@ -172,20 +173,28 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
     low = np.minimum(plan.cas_low[idx], cas_top)
     high_cruise = top > plan.decel_alt[idx]
     xover = atm.crossover_altitude(plan.cas[idx], mach)
-    swept: list[SweptSegment] = []
+    swept: list[SweptSegment | None] = []
     reason = np.full(idx.size, "", dtype=object)
     state, cas = bottom, low
     seeds = iter(guess or [])
     if plan.approach:
-        swept, state, cas, reason = approach_backward(
+        approach, state, cas, reason = approach_backward(
             seq, scenarios, idx, bottom, plan, low,
             None if guess is None else [next(seeds, None), next(seeds, None)])
+        swept.extend(approach)
 
     def fly(segment: Any, s0: FloatArray, extra: int = 0) -> None:
         nonlocal state, cas
         most = None if st.picard_passes is None else st.picard_passes + extra
+        warm = warm_start(segment, s0, state.x, next(seeds, None))
+        grid = warm.get("grid")
+        if grid is None:
+            grid = warm["grid"] = segment.grid(s0, state.x)
+        if grid.shape[1] == 1 or not np.any(np.diff(grid, axis=1) > 0.0):
+            swept.append(None)  # no extent in any row (a deceleration from its end speed)
+            return
         sw = sweep(segment, seq.model, scenarios, idx, state, s0, integrator=st.integrator,
-                   **warm_start(segment, s0, state.x, next(seeds, None)), max_passes=most)
+                   **warm, max_passes=most)
         bad = (sw.stopped != "") & (reason == "")
         reason[bad] = sw.reason[bad]
         swept.append(sw)
@@ -240,7 +249,7 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
     landing = f.mass[idx] - burn * np.maximum(top.x - f.x[idx], 0.0) - fuel
     todo = np.arange(idx.size)
     # the first full descent starts each segment's masses from the coarse one's burn
-    seeds = None if vn is not None else [Seed.of(sw) for sw in first]
+    seeds = None if vn is not None else [None if sw is None else Seed.of(sw) for sw in first]
     cruise_seed: Seed | None = None
     for it in range(1, MAX_TOD_ITERATIONS + 1):
         sub = idx[todo]
@@ -280,7 +289,8 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
         landing[todo] = landing[todo] + mismatch
         # the next iteration starts each segment's masses from this one's (its rows)
         keep = np.flatnonzero(~done)
-        seeds = None if vn is not None else [Seed.of(sw).take(keep) for sw in swept]
+        seeds = None if vn is not None else [None if sw is None else Seed.of(sw).take(keep)
+                                             for sw in swept]
         cruise_seed = Seed.of(cruise).take(keep)
         todo = todo[~done]
         if todo.size == 0:
@@ -292,7 +302,8 @@ def _marks(seq: Sequence) -> FloatArray | None:
 
 
 def _record(seq: Sequence, sub: IntArray, rows: IntArray, cruise: SweptSegment,
-            swept: list[SweptSegment], top: NodeStates, reason: npt.NDArray[np.object_],
+            swept: list[SweptSegment | None], top: NodeStates,
+            reason: npt.NDArray[np.object_],
             record: DescentRecord, iterations: int) -> None:
     """Fly (record) the last cruise stretch and the descent of the converged rows."""
     f = seq.flights
@@ -309,6 +320,8 @@ def _record(seq: Sequence, sub: IntArray, rows: IntArray, cruise: SweptSegment,
     shift[ids] = f.t[ids] - top.t[rows]
     flown = []
     for sw in reversed(swept):  # each over some of the scenarios, swept bottom-up
+        if sw is None:
+            continue
         mine = np.flatnonzero(np.isin(sw.idx, ids))
         if mine.size == 0:
             continue
