@@ -18,9 +18,12 @@ the destination's ground distance — up to the cruise level, in this order
 
 The TOD is the top of this path. Its distance from the destination depends on
 the mass at the bottom, which depends on the fuel burned up to the TOD: the
-landing mass is iterated (a fixed point, contraction ≈ 0.005 per iteration)
+landing mass is iterated (a fixed point, contraction ≈ 0.002 per iteration)
 until the backward descent's mass at the TOD equals the cruise's mass there to
-:data:`TOD_MASS_TOLERANCE` (relative). The cruise is flown up to a point safely
+:data:`TOD_MASS_TOLERANCE` (relative): a coarse one-pass descent makes the first
+guess, then two full descents usually meet the tolerance, each warm-started from
+the one before (:class:`~perfbox.flight.descent.Seed`: the burn and the trims
+along each segment). The cruise is flown up to a point safely
 short of any TOD (``DESCENT_MARGIN_NM_PER_FT`` per foot of descent), and each
 iteration flies only the last stretch of cruise from there to the TOD, so that
 the cruise ends exactly where the descent begins: the same ground distance,
@@ -232,9 +235,9 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
     cut = NodeStates(t=f.t[idx], x=f.x[idx], mass=f.mass[idx], h=f.h[idx])
     mach = p["mach"][idx]
     # first guess of the landing mass: a coarse backward descent (5x the steps, no node on the
-    # tables' altitudes) at
-    # the cut point's mass, and the cruise's mean burn per metre so far over the stretch
-    # left to its top; the iteration corrects it
+    # tables' altitudes, one Picard pass per segment: an estimate) at the cut point's mass,
+    # and the cruise's mean burn per metre so far over the stretch left to its top; the
+    # iteration corrects it
     flown = f.x[idx] - f.toc["x"][idx]
     burn = np.where(flown > 10e3, (f.mass0[idx] - f.toc["fuel"][idx] - f.mass[idx])
                     / np.maximum(flown, 1.0), 0.0)
