@@ -261,19 +261,32 @@ class Seed:
         return Seed(s=self.s[rows], burnt=self.burnt[rows], last=self.last[rows],
                     unknowns=None if self.unknowns is None else self.unknowns[:, rows])
 
-    def at(self, s: FloatArray, values: FloatArray) -> FloatArray:
+    def at(self, s: FloatArray, values: FloatArray,
+           where: tuple[IntArray, IntArray, FloatArray] | None = None) -> FloatArray:
         """``values`` (…, m, K) given at this seed's nodes, at the variable ``s`` (m, K'):
-        linear between the nodes and beyond the ends along the end steps."""
+        linear between the nodes and beyond the ends along the end steps (``where``: the
+        :meth:`steps` of ``s``, if known)."""
+        lo, hi, w = self.steps(s) if where is None else where
+        r = np.arange(self.s.shape[0])[:, None]
+        return (1.0 - w) * values[..., r, lo] + w * values[..., r, hi]
+
+    def steps(self, s: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
+        """For each value of ``s`` (m, K'), the row's nodes ``lo``, ``hi`` of the step it
+        falls in (or the end step beyond an end) and its weight on ``hi``."""
         m, k = self.s.shape
-        valid = np.arange(k)[None, :] <= self.last[:, None]
-        below = ((self.s[:, None, :] <= s[:, :, None]) & valid[:, None, :]).sum(axis=2)
+        # one sorted search over all rows: each row's values shifted into its own band
+        low = min(float(self.s.min()), float(s.min()))
+        band = 2.0 * (max(float(self.s.max()), float(s.max())) - low) + 1.0
+        shift = np.arange(m)[:, None] * band - low
+        below = np.searchsorted((self.s + shift).ravel(), (s + shift).ravel(), side="right"
+                                ).reshape(s.shape) - np.arange(m)[:, None] * k
         lo = np.clip(below - 1, 0, np.maximum(self.last - 1, 0)[:, None])
         hi = np.minimum(lo + 1, self.last[:, None])
         r = np.arange(m)[:, None]
         s_lo, s_hi = self.s[r, lo], self.s[r, hi]
         span = s_hi - s_lo
         w = np.where(span > 0.0, (s - s_lo) / np.where(span > 0.0, span, 1.0), 0.0)
-        return (1.0 - w) * values[..., r, lo] + w * values[..., r, hi]
+        return lo, hi, w
 
 
 def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: Seed | None
@@ -285,14 +298,15 @@ def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: Seed | Non
     if earlier is None:
         return {}
     s = segment.grid(s0, x0)
-    burnt = earlier.at(s, earlier.burnt)
+    where = earlier.steps(s)
+    burnt = earlier.at(s, earlier.burnt, where)
     zero = np.zeros_like(burnt)
     out: dict[str, Any] = {"guess": NodeStates(t=zero, x=zero, mass=burnt, h=zero),
                            "grid": s}
     if earlier.unknowns is not None:
         last = (np.diff(s, axis=1) > 0.0).sum(axis=1)
         valid = np.arange(s.shape[1])[None, :] <= last[:, None]
-        out["unknowns"] = earlier.at(s, earlier.unknowns)[:, valid]
+        out["unknowns"] = earlier.at(s, earlier.unknowns, where)[:, valid]
     return out
 
 
