@@ -230,6 +230,86 @@ def decel(label: str, start_cas: FloatArray, vs: FloatArray, step: float) -> Dec
 
 # ------------------------------------------------------------ swept segments
 
+@dataclass(frozen=True)
+class Seed:
+    """What a swept segment leaves for a later sweep of the same segment over nearby
+    nodes (a warm start): per row, against the segment's variable, the fuel burnt along
+    it and the solved trim unknowns.
+
+    ``s`` (m, K) is the variable at the nodes, valid up to ``last``; ``burnt`` (m, K)
+    each node's mass minus the row's first node's [kg]; ``unknowns`` (3, m, K) the trim
+    unknowns there (None: none).
+    """
+
+    s: FloatArray
+    burnt: FloatArray
+    last: IntArray
+    unknowns: FloatArray | None = None
+
+    @classmethod
+    def of(cls, sw: SweptSegment) -> Seed:
+        attitude = sw.trimmed.attitude
+        unknowns = None
+        if attitude is not None:
+            unknowns = np.full((3, *sw.s.shape), np.nan)
+            unknowns[:, sw.rows, sw.cols] = attitude.warm_start
+        return cls(s=sw.s, burnt=sw.y.mass - sw.y.mass[:, :1], last=sw.last,
+                   unknowns=unknowns)
+
+    def take(self, rows: IntArray) -> Seed:
+        """The seed of the rows ``rows`` only."""
+        return Seed(s=self.s[rows], burnt=self.burnt[rows], last=self.last[rows],
+                    unknowns=None if self.unknowns is None else self.unknowns[:, rows])
+
+    def at(self, s: FloatArray, values: FloatArray,
+           where: tuple[IntArray, IntArray, FloatArray] | None = None) -> FloatArray:
+        """``values`` (…, m, K) given at this seed's nodes, at the variable ``s`` (m, K'):
+        linear between the nodes and beyond the ends along the end steps (``where``: the
+        :meth:`steps` of ``s``, if known)."""
+        lo, hi, w = self.steps(s) if where is None else where
+        r = np.arange(self.s.shape[0])[:, None]
+        return (1.0 - w) * values[..., r, lo] + w * values[..., r, hi]
+
+    def steps(self, s: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
+        """For each value of ``s`` (m, K'), the row's nodes ``lo``, ``hi`` of the step it
+        falls in (or the end step beyond an end) and its weight on ``hi``."""
+        m, k = self.s.shape
+        # one sorted search over all rows: each row's values shifted into its own band
+        low = min(float(self.s.min()), float(s.min()))
+        band = 2.0 * (max(float(self.s.max()), float(s.max())) - low) + 1.0
+        shift = np.arange(m)[:, None] * band - low
+        below = np.searchsorted((self.s + shift).ravel(), (s + shift).ravel(), side="right"
+                                ).reshape(s.shape) - np.arange(m)[:, None] * k
+        lo = np.clip(below - 1, 0, np.maximum(self.last - 1, 0)[:, None])
+        hi = np.minimum(lo + 1, self.last[:, None])
+        r = np.arange(m)[:, None]
+        s_lo, s_hi = self.s[r, lo], self.s[r, hi]
+        span = s_hi - s_lo
+        w = np.where(span > 0.0, (s - s_lo) / np.where(span > 0.0, span, 1.0), 0.0)
+        return lo, hi, w
+
+
+def warm_start(segment: Any, s0: FloatArray, x0: FloatArray, earlier: Seed | None
+               ) -> dict[str, Any]:
+    """The warm start of a sweep of ``segment`` from ``s0`` (at the distance ``x0`` [m])
+    out of an ``earlier`` sweep of it, as keywords of :func:`~perfbox.flight.sweep.sweep`:
+    its nodes, and the masses and the trims' starting points there from the earlier burn
+    and trim unknowns (nothing without an earlier sweep)."""
+    if earlier is None:
+        return {}
+    s = segment.grid(s0, x0)
+    where = earlier.steps(s)
+    burnt = earlier.at(s, earlier.burnt, where)
+    zero = np.zeros_like(burnt)
+    out: dict[str, Any] = {"guess": NodeStates(t=zero, x=zero, mass=burnt, h=zero),
+                           "grid": s}
+    if earlier.unknowns is not None:
+        last = (np.diff(s, axis=1) > 0.0).sum(axis=1)
+        valid = np.arange(s.shape[1])[None, :] <= last[:, None]
+        out["unknowns"] = earlier.at(s, earlier.unknowns, where)[:, valid]
+    return out
+
+
 def end_cas(sw: SweptSegment, before: FloatArray) -> FloatArray:
     """The CAS at each row's last node (``before`` where the segment has no extent)."""
     r = np.arange(sw.idx.size)
