@@ -15,7 +15,11 @@ repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
 frozen. Typically 3–5 passes. The strategies choose each node's twist in
-the first :data:`TWIST_PASSES` passes; later passes keep it.
+the first :data:`TWIST_PASSES` passes; later passes keep it. With a twist
+actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
+the actuator can follow of that choice, at the latest pass's node times, and a
+scenario has converged when that twist, too, has stopped moving (by
+:data:`TWIST_TOLERANCE_DEG`).
 
 Events found at the nodes are located between them and the segment is cut
 there: a climb whose rate of climb falls below the residual rate ends where
@@ -33,6 +37,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox.flight import actuator
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -50,6 +55,8 @@ MAX_PASSES = 25
 """Passes after which a sweep stops iterating."""
 TWIST_PASSES = 2
 """Passes in which the strategies choose the twist."""
+TWIST_TOLERANCE_DEG = 1e-7
+"""Picard convergence with a twist actuator limit: largest change of a node's twist [deg]."""
 EVENT_TOLERANCE_M = 0.01 * FT
 """Bracket width at which a located ceiling stops [m]."""
 
@@ -188,13 +195,18 @@ def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int
 
 def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
             s: FloatArray, y0: NodeStates, last: IntArray, euler: bool,
-            on_event: BoolArray | None = None, guess: NodeStates | None = None
+            on_event: BoolArray | None = None, guess: NodeStates | None = None,
+            twist0: FloatArray | None = None, max_passes: int = MAX_PASSES,
+            unknowns: FloatArray | None = None
             ) -> tuple[NodeStates, NodeConditions, TrimmedNodes, IntArray, BoolArray, int]:
-    """Iterate the sweep of one segment to its Picard tolerance.
+    """Iterate the sweep of one segment to its Picard tolerance (or ``max_passes``).
 
     ``on_event`` (m,) marks the rows whose last node was placed on a located event;
     ``guess`` (m, K), the states of a sweep of the same nodes from a nearby start,
-    seeds the masses (shifted to this start).
+    seeds the masses (shifted to this start); ``twist0`` (m,), the twist each row
+    starts with under a twist actuator limit (NaN: free); ``unknowns`` (3, n), the
+    solved trim unknowns of such a sweep at the same n valid nodes, the first pass's
+    Newton start.
     """
     m, k = s.shape
     valid = np.arange(k)[None, :] <= last[:, None]
@@ -210,11 +222,14 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         y = replace(y, mass=guess.mass - guess.mass[:, :1] + y0.mass[:, None])
     start = np.stack((y0.t, y0.x, y0.mass, y0.h))
     done = np.zeros(m, dtype=bool)
-    twist = warm = None
+    twist = None
+    warm = unknowns if unknowns is not None and unknowns.shape[-1] == rows.size else None
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
-    for passes in range(1, MAX_PASSES + 1):
+    limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
+    commanded = None
+    for passes in range(1, max_passes + 1):
         sel = None if nodes is None else ~done[rows]
         prior = None
         if reuse and nodes is not None and trimmed is not None:
@@ -232,7 +247,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             nodes, trimmed, rates, bad = (_merge(a, b, sel) for a, b in
                                           zip((nodes, trimmed, rates, bad), part, strict=True))
         assert trimmed is not None and rates is not None and bad is not None
-        twist = trimmed.twist_deg
+        flown = twist = trimmed.twist_deg
         warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
         first = _first_bad(bad, rows, cols, (m, k))
         # A node that stops the segment with a valid trim keeps its rates, so that its own
@@ -246,6 +261,17 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         used = valid & good & (np.arange(k)[None, :] <= first[:, None])
         moved = np.where(used, np.abs(new[2] - y.mass) / MASS_TOLERANCE_KG
                          + np.abs(new[3] - y.h) / ALTITUDE_TOLERANCE_M, 0.0).max(axis=1)
+        if limit is not None and passes < TWIST_PASSES:
+            moved[:] = np.inf  # the limit applies to the strategies' final choice
+        elif limit is not None:
+            if passes == TWIST_PASSES:
+                commanded = flown
+            assert commanded is not None
+            twist = limit.follow(commanded, new[0], rows, cols, last, (m, k))
+            change = np.zeros((m, k))
+            change[rows, cols] = np.abs(twist - flown)
+            moved = np.maximum(moved, np.where(used, change, 0.0).max(axis=1)
+                               / TWIST_TOLERANCE_DEG)
         keep = done[:, None]
         y = NodeStates(*(np.where(keep, old, n) for old, n in
                          zip((y.t, y.x, y.mass, y.h), new, strict=True)))
@@ -253,6 +279,9 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         if done.all():
             break
     assert nodes is not None and trimmed is not None and bad is not None
+    if commanded is not None:
+        trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
+                          > actuator.HELD_TOLERANCE_DEG)
     return y, nodes, trimmed, first, bad, passes
 
 
@@ -283,18 +312,33 @@ def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
 
 
 def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
-             base: NodeStates, rates: FloatArray, h: FloatArray, euler: bool) -> TrimmedNodes:
+             base: NodeStates, rates: FloatArray, h: FloatArray, euler: bool,
+             held: tuple[actuator.Limits, FloatArray] | None = None) -> TrimmedNodes:
     """The trim at altitude ``h`` above node ``base`` (rates ``rates`` per metre there), at the
     mass the segment's quadrature gives it: Euler from ``base``, or the trapezoidal rule with
-    the rate at ``h`` itself (one fixed-point step on the mass)."""
+    the rate at ``h`` itself (one fixed-point step on the mass). ``held``: the twist actuator
+    limits of the rows and their twist at ``base`` [deg], which the strategies' choice at
+    ``h`` is followed from."""
     r = np.arange(idx.size)
     dh = h - base.h
 
     def trim(mass: FloatArray) -> TrimmedNodes:
         at = NodeStates(t=base.t + rates[0] * dh, x=base.x + rates[1] * dh, mass=mass, h=h)
         nodes = node_conditions(segment, scenarios, idx, r, h, at)
-        return model.trim_nodes(nodes, segment.law(r), scenarios=scenarios, twist_deg=None,
-                                choose_twist=True, warm_start=None)
+        law = segment.law(r)
+        trimmed = model.trim_nodes(nodes, law, scenarios=scenarios, twist_deg=None,
+                                   choose_twist=True, warm_start=None)
+        if held is None:
+            return trimmed
+        limits, twist_base = held
+        reach = limits.rate * np.abs(rates[0] * dh)
+        command = np.clip(trimmed.twist_deg, limits.low, limits.high)
+        twist = np.clip(command, twist_base - reach, twist_base + reach)
+        if np.array_equal(twist, trimmed.twist_deg):
+            return trimmed
+        warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
+        return model.trim_nodes(nodes, law, scenarios=scenarios, twist_deg=twist,
+                                choose_twist=False, warm_start=warm)
 
     trimmed = trim(base.mass + rates[2] * dh)
     if euler:
@@ -317,8 +361,10 @@ def _take(container: Any, keep: BoolArray) -> Any:
 
 def _locate_ceiling(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
                     s: FloatArray, y: NodeStates, rates: FloatArray, k: IntArray,
-                    roc: FloatArray, euler: bool) -> FloatArray:
-    """Altitude where the rate of climb equals the residual rate, between nodes k-1 and k."""
+                    roc: FloatArray, euler: bool,
+                    held: tuple[actuator.Limits, FloatArray] | None = None) -> FloatArray:
+    """Altitude where the rate of climb equals the residual rate, between nodes k-1 and k
+    (``held``: see :func:`_trim_at`)."""
     r = np.arange(idx.size)
     lo, hi = s[r, k - 1], s[r, k]
     f_lo = roc[0] - segment.residual_roc
@@ -333,7 +379,7 @@ def _locate_ceiling(segment: Climb, model: NodeModel, scenarios: Scenarios, idx:
         # keep the brackets shrinking: bisect when the secant hugs an end
         h = np.where((h - lo < 0.05 * (hi - lo)) | (hi - h < 0.05 * (hi - lo)),
                      0.5 * (lo + hi), h)
-        trimmed = _trim_at(segment, model, scenarios, idx, base, rates, h, euler)
+        trimmed = _trim_at(segment, model, scenarios, idx, base, rates, h, euler, held)
         fh = np.where(trimmed.converged, trimmed.roc_p - segment.residual_roc, -np.inf)
         above = fh >= 0.0
         lo, f_lo = np.where(above, h, lo), np.where(above, fh, f_lo)
@@ -364,15 +410,25 @@ def _describe(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes,
 
 def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
           start: NodeStates, s0: FloatArray, *, integrator: Integrator,
-          guess: NodeStates | None = None) -> SweptSegment:
+          guess: NodeStates | None = None, twist0: FloatArray | None = None,
+          max_passes: int | None = None, unknowns: FloatArray | None = None,
+          grid: FloatArray | None = None) -> SweptSegment:
     """Fly ``segment`` for the scenarios ``idx`` from ``start`` (s0: the variable there);
-    ``guess``: the node states of an earlier sweep of the same nodes (a warm start)."""
+    ``guess``: the node states of an earlier sweep of the same nodes (a warm start);
+    ``twist0``: the twist each scenario starts with under a twist actuator limit (NaN:
+    free); ``max_passes``: the most Picard passes (None: :data:`MAX_PASSES`; fewer give
+    an estimate, not converged to the tolerance); ``unknowns``: that earlier sweep's
+    solved trim unknowns at the same valid nodes (the first pass's Newton start);
+    ``grid``: the segment's nodes ``segment.grid(s0, start.x)`` where the caller has
+    them."""
+    most = MAX_PASSES if max_passes is None else max_passes
     euler = Integrator(integrator) is Integrator.EULER
-    s = segment.grid(s0, start.x)
+    s = segment.grid(s0, start.x) if grid is None else grid
     m = idx.size
     last = (np.diff(s, axis=1) > 0.0).sum(axis=1) if s.shape[1] > 1 else np.zeros(m, np.intp)
     y, nodes, trimmed, first, bad, passes = _picard(segment, model, scenarios, idx, s, start,
-                                                    last, euler, guess=guess)
+                                                    last, euler, guess=guess, twist0=twist0,
+                                                    max_passes=most, unknowns=unknowns)
     stopped = np.full(m, "", dtype=object)
     reason = np.full(m, "", dtype=object)
     hit = np.flatnonzero(first <= last)
@@ -398,9 +454,11 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
                                                            trimmed.roc_p[jbad], np.nan)))
             rates = np.stack(segment.rates(trimmed, nodes, _rows(last)))[:, jprev][:3]
             sub = replace(segment, speed=segment.speed[climb_cut], end=segment.end[climb_cut])
+            limits = actuator.Limits.of(model.has_winglet, scenarios, idx[climb_cut], None)
+            held = None if limits is None else (limits, trimmed.twist_deg[jprev])
             h_cut = _locate_ceiling(sub, model, scenarios, idx[climb_cut], s[climb_cut],
                                     NodeStates(*(a[climb_cut] for a in (y.t, y.x, y.mass, y.h))),
-                                    rates, k, roc, euler)
+                                    rates, k, roc, euler, held)
             for r, kk, h in zip(climb_cut, k, h_cut, strict=True):
                 s[r, kk:] = h
         for r in cut:
@@ -410,7 +468,8 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
                                                 np.maximum(first - 1, 0)), last)
         on_event = np.isin(np.arange(m), climb_cut)
         y, nodes, trimmed, first2, _, more = _picard(segment, model, scenarios, idx, s, start,
-                                                     last, euler, on_event)
+                                                     last, euler, on_event, twist0=twist0,
+                                                     max_passes=most)
         passes = max(passes, more)
         again = (first2 <= last) & (stopped == "")
         for r in np.flatnonzero(again):

@@ -18,9 +18,12 @@ the destination's ground distance — up to the cruise level, in this order
 
 The TOD is the top of this path. Its distance from the destination depends on
 the mass at the bottom, which depends on the fuel burned up to the TOD: the
-landing mass is iterated (a fixed point, contraction ≈ 0.005 per iteration)
+landing mass is iterated (a fixed point, contraction ≈ 0.002 per iteration)
 until the backward descent's mass at the TOD equals the cruise's mass there to
-:data:`TOD_MASS_TOLERANCE` (relative). The cruise is flown up to a point safely
+:data:`TOD_MASS_TOLERANCE` (relative): a coarse one-pass descent makes the first
+guess, then two full descents usually meet the tolerance, each warm-started from
+the one before (:class:`~perfbox.flight.descent.Seed`: the burn and the trims
+along each segment). The cruise is flown up to a point safely
 short of any TOD (``DESCENT_MARGIN_NM_PER_FT`` per foot of descent), and each
 iteration flies only the last stretch of cruise from there to the TOD, so that
 the cruise ends exactly where the descent begins: the same ground distance,
@@ -41,7 +44,15 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.flight import vnav
 from perfbox.flight.approach import approach_backward
-from perfbox.flight.descent import decel, end_cas, forward, idle_descent, subset
+from perfbox.flight.descent import (
+    Seed,
+    decel,
+    end_cas,
+    forward,
+    idle_descent,
+    subset,
+    warm_start,
+)
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.sequence import Sequence, level
 from perfbox.flight.state import wind_at
@@ -57,9 +68,11 @@ TOD_MASS_TOLERANCE = 5e-7
 """Relative mismatch of the cruise's and the descent's masses at the TOD at which the
 iteration stops [-]."""
 MAX_TOD_ITERATIONS = 10
+"""Iterations of the landing mass after which a scenario fails."""
 COARSE = 5.0
 """Step multiplier of the coarse descent that makes the first guess of the landing mass."""
-"""Iterations of the landing mass after which a scenario fails."""
+COARSE_PASSES = 1
+"""Picard passes of each segment of the coarse descent (an estimate, not converged)."""
 DESCENT_MARGIN_NM_PER_FT = 5.0 / 1000.0
 """Ground distance [NM] per foot of descent kept between the end of the first cruise
 sweep and the destination (an idle descent needs about 3 NM per 1,000 ft)."""
@@ -139,16 +152,18 @@ def descent_scenarios(scenarios: Any) -> Any:
 
 def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
              mach: FloatArray, plan: DescentPlan, vnav_marks: Any = None,
-             tod_x: FloatArray | None = None, guess: list[Any] | None = None
-             ) -> tuple[list[SweptSegment], NodeStates, npt.NDArray[np.object_]]:
+             tod_x: FloatArray | None = None, guess: list[Seed | None] | None = None
+             ) -> tuple[list[SweptSegment | None], NodeStates, npt.NDArray[np.object_]]:
     """Sweep the descent of scenarios ``idx`` up from ``bottom`` to the cruise level ``top`` [m].
 
     With a route's constraints ``vnav_marks`` (idents, constraints, waypoint
     distances [m]) the path honours those between ``tod_x`` [m] and the bottom
-    (:mod:`perfbox.flight.vnavpath`). ``guess``: the node states of an earlier
+    (:mod:`perfbox.flight.vnavpath`). ``guess``: the burnt mass along an earlier
     iteration's segments, in order (a warm start; the unconstrained path only).
-    Returns the swept segments (bottom-up), the state at the top and per scenario
-    the first failure ('' if none).
+    ``seq.steps.picard_passes`` caps each sweep's Picard passes (an estimate).
+    Returns the swept segments (bottom-up; None for a segment of no extent in any
+    row, not flown), the state at the top and per scenario the first failure ('' if
+    none).
     """
     st = seq.steps
     scenarios = descent_scenarios(seq.scenarios)
@@ -161,19 +176,28 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
     low = np.minimum(plan.cas_low[idx], cas_top)
     high_cruise = top > plan.decel_alt[idx]
     xover = atm.crossover_altitude(plan.cas[idx], mach)
-    swept: list[SweptSegment] = []
+    swept: list[SweptSegment | None] = []
     reason = np.full(idx.size, "", dtype=object)
     state, cas = bottom, low
     seeds = iter(guess or [])
     if plan.approach:
-        swept, state, cas, reason = approach_backward(
+        approach, state, cas, reason = approach_backward(
             seq, scenarios, idx, bottom, plan, low,
             None if guess is None else [next(seeds, None), next(seeds, None)])
+        swept.extend(approach)
 
-    def fly(segment: Any, s0: FloatArray) -> None:
+    def fly(segment: Any, s0: FloatArray, extra: int = 0) -> None:
         nonlocal state, cas
+        most = None if st.picard_passes is None else st.picard_passes + extra
+        warm = warm_start(segment, s0, state.x, next(seeds, None))
+        grid = warm.get("grid")
+        if grid is None:
+            grid = warm["grid"] = segment.grid(s0, state.x)
+        if grid.shape[1] == 1 or not np.any(np.diff(grid, axis=1) > 0.0):
+            swept.append(None)  # no extent in any row (a deceleration from its end speed)
+            return
         sw = sweep(segment, seq.model, scenarios, idx, state, s0, integrator=st.integrator,
-                   guess=next(seeds, None))
+                   **warm, max_passes=most)
         bad = (sw.stopped != "") & (reason == "")
         reason[bad] = sw.reason[bad]
         swept.append(sw)
@@ -184,8 +208,10 @@ def backward(seq: Sequence, idx: IntArray, bottom: NodeStates, top: FloatArray,
                      st.climb, st.altitude_nodes), state.h)
     start_cas = np.where(high_cruise, plan.cas[idx], np.maximum(cas_top, low))
     vs = np.where(high_cruise, plan.decel_vs[idx], 0.0)
+    # a descending deceleration's altitudes come out of its first pass: an estimate takes
+    # one pass more
     fly(decel("decel_10k", start_cas, vs, st.accel if not np.any(vs) else 0.5 * st.accel),
-        cas)
+        cas, int(np.any(vs)))
     above = (state.h > top + 1.0 * FT) & (reason == "")
     reason[above] = [f"decel_10k: the deceleration at descent_decel_vs_fpm = {v / FPM:.6g} "
                      f"ft/min to {c / KT:.6g} kt would begin at {h / FT:.0f} ft, above the "
@@ -209,22 +235,25 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
     cut = NodeStates(t=f.t[idx], x=f.x[idx], mass=f.mass[idx], h=f.h[idx])
     mach = p["mach"][idx]
     # first guess of the landing mass: a coarse backward descent (5x the steps, no node on the
-    # tables' altitudes) at
-    # the cut point's mass, and the cruise's mean burn per metre so far over the stretch
-    # left to its top; the iteration corrects it
+    # tables' altitudes, one Picard pass per segment: an estimate) at the cut point's mass,
+    # and the cruise's mean burn per metre so far over the stretch left to its top; the
+    # iteration corrects it
     flown = f.x[idx] - f.toc["x"][idx]
     burn = np.where(flown > 10e3, (f.mass0[idx] - f.toc["fuel"][idx] - f.mass[idx])
                     / np.maximum(flown, 1.0), 0.0)
     coarse = replace(seq, steps=replace(seq.steps, climb=COARSE * seq.steps.climb,
-                                        accel=COARSE * seq.steps.accel, altitude_nodes=()))
+                                        accel=COARSE * seq.steps.accel, altitude_nodes=(),
+                                        picard_passes=COARSE_PASSES))
     guess = NodeStates(t=np.zeros(idx.size), x=end[idx], mass=f.mass[idx], h=plan.bottom[idx])
     vn = record.constraints
-    _, top, _ = backward(coarse, idx, guess, cut.h, mach, plan, vn, cut.x)
+    first, top, _ = backward(coarse, idx, guess, cut.h, mach, plan, vn, cut.x)
     tod_x = top.x.copy()
     fuel = top.mass - guess.mass
     landing = f.mass[idx] - burn * np.maximum(top.x - f.x[idx], 0.0) - fuel
     todo = np.arange(idx.size)
-    seeds: list[Any] | None = None
+    # the first full descent starts each segment's masses from the coarse one's burn
+    seeds = None if vn is not None else [None if sw is None else Seed.of(sw) for sw in first]
+    cruise_seed: Seed | None = None
     for it in range(1, MAX_TOD_ITERATIONS + 1):
         sub = idx[todo]
         bottom = NodeStates(t=np.zeros(sub.size), x=end[sub], mass=landing[todo],
@@ -233,8 +262,10 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
                                       tod_x[todo], seeds)
         tod_x[todo] = top.x
         start = NodeStates(*(a[todo] for a in (cut.t, cut.x, cut.mass, cut.h)))
-        cruise = sweep(level("cruise", mach[todo], top.x, seq.steps, _marks(seq)), seq.model,
-                       seq.scenarios, sub, start, start.x, integrator=seq.steps.integrator)
+        tail = level("cruise", mach[todo], top.x, seq.steps, _marks(seq))
+        cruise = sweep(tail, seq.model, seq.scenarios, sub, start, start.x,
+                       integrator=seq.steps.integrator,
+                       **warm_start(tail, start.x, start.x, cruise_seed))
         reached = cruise.end()
         mismatch = reached.mass - top.mass
         short = (top.x < start.x - 1e-6) & (reason == "")
@@ -261,9 +292,9 @@ def fly_descent(seq: Sequence, end: FloatArray, idx: IntArray, plan: DescentPlan
         landing[todo] = landing[todo] + mismatch
         # the next iteration starts each segment's masses from this one's (its rows)
         keep = np.flatnonzero(~done)
-        seeds = None if vn is not None else [
-            NodeStates(*(a[keep] for a in (sw.y.t, sw.y.x, sw.y.mass, sw.y.h)))
-            for sw in swept]
+        seeds = None if vn is not None else [None if sw is None else Seed.of(sw).take(keep)
+                                             for sw in swept]
+        cruise_seed = Seed.of(cruise).take(keep)
         todo = todo[~done]
         if todo.size == 0:
             break
@@ -274,7 +305,8 @@ def _marks(seq: Sequence) -> FloatArray | None:
 
 
 def _record(seq: Sequence, sub: IntArray, rows: IntArray, cruise: SweptSegment,
-            swept: list[SweptSegment], top: NodeStates, reason: npt.NDArray[np.object_],
+            swept: list[SweptSegment | None], top: NodeStates,
+            reason: npt.NDArray[np.object_],
             record: DescentRecord, iterations: int) -> None:
     """Fly (record) the last cruise stretch and the descent of the converged rows."""
     f = seq.flights
@@ -291,6 +323,8 @@ def _record(seq: Sequence, sub: IntArray, rows: IntArray, cruise: SweptSegment,
     shift[ids] = f.t[ids] - top.t[rows]
     flown = []
     for sw in reversed(swept):  # each over some of the scenarios, swept bottom-up
+        if sw is None:
+            continue
         mine = np.flatnonzero(np.isin(sw.idx, ids))
         if mine.size == 0:
             continue

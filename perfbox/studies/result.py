@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from perfbox import files
 from perfbox.plots.figures import figure_to_png
 from perfbox.studies import analysis as uncertainty
-from perfbox.studies import report
+from perfbox.studies import render, report
 from perfbox.studies.analysis import Analysis
 from perfbox.studies.outputs import FIGURE_RECORD, HISTORIES, write_results_csv
 from perfbox.studies.report import Metric, metrics_for
@@ -53,6 +53,9 @@ class StudyResult:
     trip : pandas.DataFrame or None
         The trip figures of a study that descends to a destination
         (:func:`perfbox.studies.report.trip_table`; None otherwise).
+    twist_limit : pandas.DataFrame or None
+        The time on a twist actuator limit per strategy
+        (:func:`perfbox.studies.report.twist_limit_table`), when the scenarios have one.
     """
 
     study: Study
@@ -67,6 +70,7 @@ class StudyResult:
     analysis: Analysis | None = field(repr=False, default=None)
     baseline: pd.DataFrame | None = field(repr=False, default=None)
     trip: pd.DataFrame | None = field(repr=False, default=None)
+    twist_limit: pd.DataFrame | None = field(repr=False, default=None)
 
     @cached_property
     def results(self) -> pd.DataFrame:
@@ -94,21 +98,22 @@ class StudyResult:
         return report.mean_std_table(self.summary[self.summary["column"].isin(kept)],
                                      compared_strategies(self.study))
 
-    def _sections(self) -> list[report.ReportSection]:
+    def _sections(self) -> list[render.ReportSection]:
         own = [name for name in self.figures if name not in uncertainty.FIGURES]
         sections = report.study_sections(
             self.study, summary=self.summary, failures=self.failures, metrics=self.metrics,
             n_scenarios=self.n_scenarios, figures=own, notes=self.notes,
             version=__version__,
             baseline=(self.baseline if self.baseline is not None else report.baseline_table(
-                self.results, self.metrics, self.study.reference)), trip=self.trip)
+                self.results, self.metrics, self.study.reference)), trip=self.trip,
+            twist_limit=self.twist_limit)
         if self.analysis is not None:
             sections += uncertainty.sections(self.analysis, list(self.figures))
         return sections
 
     def to_markdown(self) -> str:
         """Return the report as Markdown (figures linked as ``<name>.png``)."""
-        return report.render_markdown(
+        return render.render_markdown(
             f"Study {self.study.name}", self._sections(),
             figure_files={name: f"{name}.png" for name in self.figures})
 
@@ -122,7 +127,7 @@ class StudyResult:
         return text
 
     def _html(self, images: Mapping[str, bytes]) -> str:
-        return report.render_html(f"Study {self.study.name}", self._sections(), images=images)
+        return render.render_html(f"Study {self.study.name}", self._sections(), images=images)
 
     def write(self, out: str | Path) -> None:
         """Write ``results.csv, summary.csv`` (with an analysis also ``intervals.csv,
