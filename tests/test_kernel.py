@@ -215,3 +215,23 @@ def test_import_does_not_load_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("name", ["numpy", "numba"])
+def test_a_nan_mass_leaves_the_other_level_trims_to_newton(ac, name):
+    """The thrust step limit is 0.1 of the heaviest weight of the batch: a NaN mass (which
+    cannot be trimmed) must not make it NaN for every point, which sent the whole batch to
+    the per-point scipy fallback."""
+    if name == "numba":
+        pytest.importorskip("numba")
+    kernel.set_kernel(name)
+    n = 40
+    mass = np.full(n, 30000.0)
+    mass[5] = np.nan
+    c = TrimCondition.at_speed(np.full(n, 35000.0 * FT), np.zeros(n), mass, np.full(n, 25.0),
+                               mach=np.full(n, 0.77))
+    sol = solve_trim(ac, assemble(ac, c, SpeedLaw(TrimKind.LEVEL)), fallback=False)
+    others = np.arange(n) != 5
+    assert sol.converged[others].all() and not sol.converged[5]
+    single = solve_trim(ac, assemble(ac, c.take(np.array([0])), SpeedLaw(TrimKind.LEVEL)))
+    np.testing.assert_allclose(sol.thrust[others], single.thrust[0], rtol=1e-9)

@@ -319,5 +319,8 @@ class Problem:
     def max_step(self) -> FloatArray:
         third = {Unknown.GAMMA: 5.0 * DEG, Unknown.DVDT: 2.0, Unknown.THRUST: 0.0,
                  Unknown.SPEEDBRAKE: 10.0 * DEG}
-        step3 = third[self.s.unknown] or 0.1 * float(np.max(self.weight))
+        # (the heaviest point's weight sets the thrust step; a NaN mass, which cannot be
+        # trimmed, must not make every point's step NaN)
+        finite = self.weight[np.isfinite(self.weight)]
+        step3 = third[self.s.unknown] or 0.1 * float(finite.max() if finite.size else 1.0)
         return np.array([3.0 * DEG, 4.0 * DEG, step3])
