@@ -63,12 +63,19 @@ def follow(commanded_deg: FloatArray, t_s: FloatArray, last: npt.NDArray[np.intp
     out[:, 0] = np.clip(start, low_deg, high_deg)
     for j in range(1, out.shape[1]):  # a loop over the nodes, every scenario at once
         reach = rate_deg_per_s * np.abs(t_s[:, j] - t_s[:, j - 1])
-        wanted = np.where(np.isfinite(commanded[:, j]), commanded[:, j], out[:, j - 1])
-        step = np.clip(wanted - out[:, j - 1], -reach, reach)
+        moved = toward(out[:, j - 1], commanded[:, j], reach)
         active = j <= last
-        out[active, j] = out[active, j - 1] + step[active]
+        out[active, j] = moved[active]
     held = np.abs(out - commanded_deg) > HELD_TOLERANCE_DEG
     return out, held
+
+
+def toward(previous_deg: FloatArray, command_deg: FloatArray, reach_deg: FloatArray
+           ) -> FloatArray:
+    """One step of the actuator: from ``previous_deg`` towards the command, by at most
+    ``reach_deg`` (rate × step time) [deg]; a NaN command holds the twist."""
+    wanted = np.where(np.isfinite(command_deg), command_deg, previous_deg)
+    return previous_deg + np.clip(wanted - previous_deg, -reach_deg, reach_deg)
 
 
 @dataclass(frozen=True)
@@ -96,6 +103,13 @@ class Limits:
                      else (travel[0][idx], travel[1][idx]))
         start = np.full(m, np.nan) if twist0 is None else np.asarray(twist0, dtype=float)
         return cls(start=start, rate=rate, low=low, high=high)
+
+    def step(self, previous_deg: FloatArray, command_deg: FloatArray, dt_s: FloatArray
+             ) -> FloatArray:
+        """The twist one step of ``dt_s`` [s] from ``previous_deg`` towards the command
+        (clipped to the travel stops) [deg]."""
+        return toward(previous_deg, np.clip(command_deg, self.low, self.high),
+                      self.rate * np.abs(dt_s))
 
     def follow(self, commanded: FloatArray, t: FloatArray, rows: npt.NDArray[np.intp],
                cols: npt.NDArray[np.intp], last: npt.NDArray[np.intp],

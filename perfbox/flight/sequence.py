@@ -312,12 +312,11 @@ class Sequence:
             self.passages.record(sw, f.fuel[idx])
         end = sw.end()
         f.t[idx], f.x[idx], f.mass[idx], f.h[idx] = end.t, end.x, end.mass, end.h
-        r = np.arange(idx.size)
+        final = np.searchsorted(sw.rows, np.arange(idx.size), side="right") - 1  # last nodes
         moved = sw.last > 0  # a segment of zero extent leaves the speed as it was
-        ends = sw.nodes.condition.cas[np.searchsorted(sw.rows, r, side="right") - 1]
-        f.cas[idx[moved]] = ends[moved]
+        f.cas[idx[moved]] = sw.nodes.condition.cas[final][moved]
         if limited:
-            self._twist(sw)
+            self._twist(sw, final)
         stopped = sw.stopped != ""
         for st in ("ceiling", "failed"):
             sel = sw.stopped == st
@@ -326,16 +325,15 @@ class Sequence:
                 f.fail(idx[keep], st, sw.reason[keep])
         del stopped
 
-    def _twist(self, sw: SweptSegment) -> None:
-        """Keep each flight's last twist (the next segment starts from it) and add up the
-        time on a twist actuator limit as the history shows it: the steps between two
-        history rows that are both held (a segment's last node is the next one's first;
-        a command that jumps at a node holds it for no time)."""
+    def _twist(self, sw: SweptSegment, final: IntArray) -> None:
+        """Keep each flight's last twist (the next segment starts from it; ``final``: each
+        row's last node) and add up the time on a twist actuator limit as the history
+        shows it: the steps between two history rows that are both held (a segment's last
+        node is the next one's first; a command that jumps at a node holds it for no
+        time)."""
         f = self.flights
         if sw.rows.size == 0:
             return
-        r = np.arange(sw.idx.size)
-        final = np.searchsorted(sw.rows, r, side="right") - 1
         f.twist[sw.idx] = sw.trimmed.twist_deg[final]
         held = sw.trimmed.twist_limited
         if held is None:

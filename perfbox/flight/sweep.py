@@ -331,9 +331,7 @@ def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArr
         if held is None:
             return trimmed
         limits, twist_base = held
-        reach = limits.rate * np.abs(rates[0] * dh)
-        command = np.clip(trimmed.twist_deg, limits.low, limits.high)
-        twist = np.clip(command, twist_base - reach, twist_base + reach)
+        twist = limits.step(twist_base, trimmed.twist_deg, rates[0] * dh)
         if np.array_equal(twist, trimmed.twist_deg):
             return trimmed
         warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
