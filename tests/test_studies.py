@@ -458,23 +458,24 @@ def test_a_resumed_complete_study_reads_its_figures_back_instead_of_drawing(tmp_
                                                                             monkeypatch):
     """The second run of a complete directory draws no figure; the PNGs and reports are
     byte-identical; a forced run (new inputs) draws them all again."""
-    from perfbox.studies import result as result_module
+    from perfbox.plots import figures as plot_figures
 
     drawn = []
-    real = result_module.figure_to_png
+    real = plot_figures.figure_to_png
 
     def counting(fig, **kw):
         drawn.append(fig)
         return real(fig, **kw)
 
-    monkeypatch.setattr(result_module, "figure_to_png", counting)
+    monkeypatch.setattr(plot_figures, "figure_to_png", counting)
     first = run(small_study(), out=tmp_path)
     n_figures = len(first.figures)
     assert len(drawn) == n_figures > 0
     before = {p.name: p.read_bytes() for p in tmp_path.glob("*.png")}
     html = (tmp_path / "report.html").read_bytes()
-    run(small_study(), out=tmp_path)
+    again = run(small_study(), out=tmp_path)
     assert len(drawn) == n_figures  # nothing drawn again
+    assert "made []" in repr(again.figures)  # nor made
     assert {p.name: p.read_bytes() for p in tmp_path.glob("*.png")} == before
     assert (tmp_path / "report.html").read_bytes() == html
     (tmp_path / "delta_boxes.png").write_bytes(b"not a png")  # a damaged file is redrawn

@@ -17,8 +17,9 @@ import matplotlib
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from perfbox.plots.figures import new_figure, place_axes
 
 _HORIZONTAL = ({"orientation": "horizontal"}
                if tuple(int(p) for p in matplotlib.__version__.split(".")[:2]) >= (3, 10)
@@ -26,9 +27,7 @@ _HORIZONTAL = ({"orientation": "horizontal"}
 
 
 def _figure(width: float, height: float) -> Figure:
-    figure = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(figure)
-    return figure
+    return new_figure(width, height)
 
 
 def distributions_figure(samples: Mapping[str, Mapping[str, npt.ArrayLike]],
@@ -76,7 +75,7 @@ def distributions_figure(samples: Mapping[str, Mapping[str, npt.ArrayLike]],
                     bbox={"facecolor": "white", "alpha": 0.7, "lw": 0})
             if c == 0:
                 ax.set_ylabel("scenarios")
-    return figure
+    return place_axes(figure)
 
 
 def convergence_figure(curves: Mapping[str, Mapping[str, npt.ArrayLike]], *, label: str,
@@ -114,7 +113,7 @@ def convergence_figure(curves: Mapping[str, Mapping[str, npt.ArrayLike]], *, lab
         ax.set_ylabel(label)
         ax.set_title(group)
         ax.legend(fontsize=8)
-    return figure
+    return place_axes(figure)
 
 
 def sensitivity_figure(table: pd.DataFrame, *, value_columns: Sequence[str],
@@ -151,4 +150,4 @@ def sensitivity_figure(table: pd.DataFrame, *, value_columns: Sequence[str],
         ax.set_visible(False)
     if panels:
         axes[0].legend(fontsize=8)
-    return figure
+    return place_axes(figure)

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from perfbox.plots import distributions as plots
+from perfbox.plots.figures import FigureSet
 from perfbox.studies.columns import ResultColumns
 from perfbox.studies.figures import strategy_colors
 from perfbox.studies.outputs import FLIGHT_OUTPUTS
@@ -128,20 +128,25 @@ def _sobol_blocks(study: Study, columns: ResultColumns) -> int | None:
 
 
 def figures(study: Study, columns: ResultColumns, analysis: Analysis,
-            metrics: Sequence[Metric], strategies: Sequence[str]) -> dict[str, Figure]:
-    """The figures of :data:`FIGURES` (the sensitivity bars only when an input varies;
-    each Δ% against each input is the study's own ``delta_inputs`` figure)."""
+            metrics: Sequence[Metric], strategies: Sequence[str]) -> FigureSet:
+    """The figures of :data:`FIGURES`, each made when first asked for (the sensitivity
+    bars only when an input varies; each Δ% against each input is the study's own
+    ``delta_inputs`` figure)."""
     colors = strategy_colors(study.strategies)
     samples = {f"{m.label} [%]": {s: _finite(columns.column(s, m.pct_col))
                                   for s in strategies} for m in metrics}
-    out = {"strategy_distributions": plots.distributions_figure(samples, colors)}
+    out = FigureSet()
+    out.add("strategy_distributions", lambda: plots.distributions_figure(samples, colors),
+            weight=len(samples) * len(strategies))
     curves, curve_colors = {}, {}
     for (strategy, quantity), part in analysis.convergence.groupby(
             ["strategy", "quantity"], sort=False):
         curves[f"{strategy}: {quantity}"] = {k: part[k].to_numpy(float)
                                             for k in ("n", "mean", "low", "high")}
         curve_colors[f"{strategy}: {quantity}"] = colors[str(strategy)]
-    out["convergence"] = plots.convergence_figure(curves, label="Δ [%]", colors=curve_colors)
+    out.add("convergence", lambda: plots.convergence_figure(curves, label="Δ [%]",
+                                                            colors=curve_colors),
+            weight=len(curves))
     if analysis.inputs:
         table = analysis.sensitivity.assign(
             panel=analysis.sensitivity["strategy"] + ": " + analysis.sensitivity["quantity"])
@@ -149,8 +154,8 @@ def figures(study: Study, columns: ResultColumns, analysis: Analysis,
         shown = table.groupby("panel", sort=False)["src"].transform(lambda v: v.abs().max())
         table = table[shown > 0.0]  # a quantity that does not vary has nothing to show
         if len(table):
-            out["sensitivity"] = plots.sensitivity_figure(table, value_columns=values,
-                                                          panel="panel")
+            out.add("sensitivity", lambda: plots.sensitivity_figure(
+                table, value_columns=values, panel="panel"), weight=table["panel"].nunique())
     return out
 
 

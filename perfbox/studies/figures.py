@@ -20,6 +20,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from perfbox.plots.figures import new_figure, place_axes
 from perfbox.studies.report import ROUND_OFF, Metric
 from perfbox.units import LB
 
@@ -71,9 +72,9 @@ def informative(results: pd.DataFrame, metrics: Sequence[Metric], strategies: Se
 
 
 def _empty(title: str) -> Figure:
-    fig = Figure(figsize=(6.0, 1.5), layout="constrained")
+    fig = new_figure(6.0, 1.5)
     fig.text(0.5, 0.5, title, ha="center", va="center")
-    return fig
+    return place_axes(fig)
 
 
 def varying_inputs(results: pd.DataFrame) -> list[str]:
@@ -92,7 +93,7 @@ def example_flight_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
     strategy's final distance.
     """
     colors = strategy_colors(strategies)
-    fig = Figure(figsize=(8.0, 6.5), layout="constrained")
+    fig = new_figure(8.0, 6.5)
     ax_alt, ax_twist = fig.subplots(2, 1, sharex=True)
     for k, strategy in enumerate(strategies):
         part = histories[histories["strategy"] == strategy]
@@ -118,7 +119,7 @@ def example_flight_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
     for ax in (ax_alt, ax_twist):
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
-    return fig
+    return place_axes(fig)
 
 
 def trajectories_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
@@ -130,7 +131,7 @@ def trajectories_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
     Scenario ``highlight`` is drawn in black.
     """
     colors = strategy_colors(strategies)
-    fig = Figure(figsize=(3.8 * len(strategies) + 0.8, 7.0), layout="constrained")
+    fig = new_figure(3.8 * len(strategies) + 0.8, 7.0)
     axes = np.asarray(fig.subplots(2, len(strategies), sharex="row", sharey="row",
                                    squeeze=False))
     for col, strategy in enumerate(strategies):
@@ -148,11 +149,12 @@ def trajectories_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
         ax_twist.set_xlabel("pressure altitude [ft]")
         for ax in (ax_path, ax_twist):
             ax.grid(True, alpha=0.3)
+            ax.tick_params(labelleft=col == 0)  # a row shares its vertical scale
     axes[0, 0].set_ylabel("pressure altitude [ft]")
     axes[1, 0].set_ylabel("winglet twist ξ [deg]")
     note = f"; scenario {highlight} in black" if highlight is not None else ""
     fig.suptitle(f"{title}{note}")
-    return fig
+    return place_axes(fig)
 
 
 def delta_bars_figure(results: pd.DataFrame, metrics: Sequence[Metric],
@@ -170,8 +172,8 @@ def delta_bars_figure(results: pd.DataFrame, metrics: Sequence[Metric],
                                    strategies, percent=percent)
     if not metrics:
         return _empty(f"Difference to {reference} per scenario{dropped}")
-    fig = Figure(figsize=(max(5.0, 0.09 * len(shown) + 2.5) * len(strategies) + 0.6,
-                          2.3 * len(metrics) + 0.8), layout="constrained")
+    fig = new_figure(max(5.0, 0.09 * len(shown) + 2.5) * len(strategies) + 0.6,
+                          2.3 * len(metrics) + 0.8)
     axes = np.asarray(fig.subplots(len(metrics), len(strategies), squeeze=False))
     for row, metric in enumerate(metrics):
         column = metric.pct_col if percent else metric.delta_col
@@ -198,7 +200,7 @@ def delta_bars_figure(results: pd.DataFrame, metrics: Sequence[Metric],
     count = len(ids) if total is None else total
     note = f" (first {len(shown)} of {count:,} scenarios)" if len(shown) < count else ""
     fig.suptitle(f"Difference to {reference} per scenario{note}{dropped}")
-    return fig
+    return place_axes(fig)
 
 
 def delta_distribution_figure(results: pd.DataFrame, metrics: Sequence[Metric],
@@ -212,8 +214,7 @@ def delta_distribution_figure(results: pd.DataFrame, metrics: Sequence[Metric],
     metrics, dropped = informative(results, metrics, strategies)
     if not metrics:
         return _empty(f"Distribution of the differences{dropped}")
-    fig = Figure(figsize=(3.4 * len(strategies) + 1.0, 2.4 * len(metrics) + 0.8),
-                 layout="constrained")
+    fig = new_figure(3.4 * len(strategies) + 1.0, 2.4 * len(metrics) + 0.8)
     axes = np.asarray(fig.subplots(len(metrics), len(strategies), squeeze=False))
     for row, metric in enumerate(metrics):
         for col, strategy in enumerate(strategies):
@@ -244,7 +245,7 @@ def delta_distribution_figure(results: pd.DataFrame, metrics: Sequence[Metric],
             ax.legend(loc="best", fontsize="x-small")
         axes[row, 0].set_ylabel("density [1/%]")
     fig.suptitle(f"Distribution of the differences{dropped}")
-    return fig
+    return place_axes(fig)
 
 
 def delta_box_figure(results: pd.DataFrame, metrics: Sequence[Metric],
@@ -257,8 +258,7 @@ def delta_box_figure(results: pd.DataFrame, metrics: Sequence[Metric],
     metrics, dropped = informative(results, metrics, strategies)
     if not metrics:
         return _empty(f"Relative differences{dropped}")
-    fig = Figure(figsize=(max(5.0, 2.6 * len(strategies) + 1.0), 2.6 * len(metrics) + 0.6),
-                 layout="constrained")
+    fig = new_figure(max(5.0, 2.6 * len(strategies) + 1.0), 2.6 * len(metrics) + 0.6)
     axes = np.asarray(fig.subplots(len(metrics), len(strategies), squeeze=False))
     rng = np.random.default_rng(0)  # the dots' horizontal jitter, the same every run
     for row, metric in enumerate(metrics):
@@ -286,7 +286,7 @@ def delta_box_figure(results: pd.DataFrame, metrics: Sequence[Metric],
     fig.suptitle("Relative differences: quartiles, scenarios, mean ± 95 % CI"
                  + dropped.replace("; ", "\n"),
                  fontsize="medium")
-    return fig
+    return place_axes(fig)
 
 
 MAX_POINTS = 5000
@@ -299,6 +299,18 @@ def _thinned(index: npt.NDArray[np.intp]) -> npt.NDArray[np.intp]:
         return index
     return index[np.linspace(0, index.size - 1, MAX_POINTS).round().astype(np.intp)]
 
+def _input_rows(results: pd.DataFrame, metrics: Sequence[Metric],
+                strategies: Sequence[str]) -> list[tuple[Metric, str]]:
+    return [(m, s) for m in metrics for s in strategies
+            if not degenerate(_values(results, s, m.pct_col))]
+
+
+def delta_inputs_panels(results: pd.DataFrame, metrics: Sequence[Metric],
+                        strategies: Sequence[str]) -> int:
+    """The panels :func:`delta_inputs_figure` draws (0: it draws none, and is None)."""
+    return len(varying_inputs(results)) * len(_input_rows(results, metrics, strategies))
+
+
 def delta_inputs_figure(results: pd.DataFrame, metrics: Sequence[Metric],
                         strategies: Sequence[str], *, reference: str,
                         all_strategies: Sequence[str]) -> Figure | None:
@@ -307,13 +319,15 @@ def delta_inputs_figure(results: pd.DataFrame, metrics: Sequence[Metric],
     least-squares line and the correlation r (of every scenario; a large study shows at most
     :data:`MAX_POINTS` of its points); None when no input varies."""
     inputs = varying_inputs(results)
-    rows = [(m, s) for m in metrics for s in strategies
-            if not degenerate(_values(results, s, m.pct_col))]
+    rows = _input_rows(results, metrics, strategies)
     if not inputs or not rows:
         return None
     colors = strategy_colors(all_strategies)
-    fig = Figure(figsize=(2.9 * len(inputs) + 0.8, 2.2 * len(rows) + 0.8), layout="constrained")
-    axes = np.asarray(fig.subplots(len(rows), len(inputs), squeeze=False, sharey="row"))
+    fig = new_figure(2.9 * len(inputs) + 0.8, 2.2 * len(rows) + 0.8)
+    # a column shares its input's scale, a row its difference's: tick labels on the
+    # outer panels only
+    axes = np.asarray(fig.subplots(len(rows), len(inputs), squeeze=False, sharex="col",
+                                   sharey="row"))
     for r, (metric, strategy) in enumerate(rows):
         part = results[results["strategy"] == strategy]
         y = part[metric.pct_col].to_numpy(dtype=float)
@@ -335,26 +349,30 @@ def delta_inputs_figure(results: pd.DataFrame, metrics: Sequence[Metric],
             ax.ticklabel_format(useOffset=False)
             if r == len(rows) - 1:
                 ax.set_xlabel(name)
+            ax.label_outer()
         axes[r, 0].set_ylabel(f"{metric.label} [%]\n{strategy} − {reference}",
                               fontsize="small")
     sep = " " if len(inputs) > 1 else "\n"  # one narrow column: two lines, not clipped
     fig.suptitle(f"Relative difference to {reference}{sep}against each scenario input")
-    return fig
+    return place_axes(fig)
+
+
+def has_cruise_map(results: pd.DataFrame, metric: Metric) -> bool:
+    """True when ``results`` has what :func:`cruise_map_figure` draws."""
+    return {"mass_kg", "mach", "cruise_alt_ft", metric.pct_col}.issubset(results.columns)
 
 
 def cruise_map_figure(results: pd.DataFrame, metric: Metric, strategies: Sequence[str], *,
                       reference: str) -> Figure | None:
     """Relative difference against cruise altitude, a line per Mach, a panel per mass
     (mean over repeated points); None when the results lack those columns."""
-    needed = {"mass_kg", "mach", "cruise_alt_ft", metric.pct_col}
-    if not needed.issubset(results.columns):
+    if not has_cruise_map(results, metric):
         return None
     masses = np.unique(results["mass_kg"])
     machs = np.unique(results["mach"])
     gridded = len(masses) <= 6 and len(machs) <= 10
     n_cols = len(masses) if gridded else 1
-    fig = Figure(figsize=(3.6 * n_cols + 1.0, 3.2 * len(strategies) + 0.8),
-                 layout="constrained")
+    fig = new_figure(3.6 * n_cols + 1.0, 3.2 * len(strategies) + 0.8)
     axes = np.asarray(fig.subplots(len(strategies), n_cols, sharex=True, sharey="row",
                                    squeeze=False))
     for row, strategy in enumerate(strategies):
@@ -382,6 +400,8 @@ def cruise_map_figure(results: pd.DataFrame, metric: Metric, strategies: Sequenc
     for ax in axes[:, 0]:
         ax.set_ylabel(f"{metric.label} [%]")
     if gridded:
+        for ax in axes.ravel():
+            ax.label_outer()  # shared scales: tick labels on the outer panels
         axes[0, -1].legend(loc="best", fontsize="small")
     fig.suptitle(f"Relative cruise fuel difference to {reference}")
-    return fig
+    return place_axes(fig)

@@ -13,7 +13,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from perfbox import files
-from perfbox.plots.figures import figure_to_png
+from perfbox.plots.figures import render_pngs
 from perfbox.studies import analysis as uncertainty
 from perfbox.studies import render, report
 from perfbox.studies.analysis import Analysis
@@ -42,7 +42,9 @@ class StudyResult:
         Tidy statistics, columns :data:`perfbox.studies.report.SUMMARY_COLUMNS`.
     failures : pandas.DataFrame
         ``scenario_id, strategy, status, error`` of every run not ``"ok"``.
-    figures : dict[str, matplotlib.figure.Figure]
+    figures : mapping of str to matplotlib.figure.Figure
+        By name (a :class:`perfbox.plots.figures.FigureSet`: each figure is made when
+        first asked for; a report written from PNGs of an earlier run makes none).
     histories : pandas.DataFrame or None
         Time histories of the plotted example scenario (a ``strategy`` column).
     out : pathlib.Path or None
@@ -56,6 +58,9 @@ class StudyResult:
     twist_limit : pandas.DataFrame or None
         The time on a twist actuator limit per strategy
         (:func:`perfbox.studies.report.twist_limit_table`), when the scenarios have one.
+    workers : int
+        Processes that draw the figures (:func:`perfbox.plots.figures.render_pngs`;
+        1: one after the other in this process).
     """
 
     study: Study
@@ -63,7 +68,7 @@ class StudyResult:
     n_scenarios: int
     summary: pd.DataFrame = field(repr=False)
     failures: pd.DataFrame = field(repr=False)
-    figures: dict[str, Figure] = field(repr=False)
+    figures: Mapping[str, Figure] = field(repr=False)
     histories: pd.DataFrame | None = field(repr=False, default=None)
     out: Path | None = None
     notes: tuple[str, ...] = ()
@@ -71,6 +76,7 @@ class StudyResult:
     baseline: pd.DataFrame | None = field(repr=False, default=None)
     trip: pd.DataFrame | None = field(repr=False, default=None)
     twist_limit: pd.DataFrame | None = field(repr=False, default=None)
+    workers: int = 1
 
     @cached_property
     def results(self) -> pd.DataFrame:
@@ -119,8 +125,7 @@ class StudyResult:
 
     def to_html(self, path: str | Path | None = None) -> str:
         """Return the self-contained HTML report; also write it to ``path`` if given."""
-        images = {name: figure_to_png(fig, dpi=self.study.report.dpi)
-                  for name, fig in self.figures.items()}
+        images = render_pngs(self.figures, dpi=self.study.report.dpi, workers=self.workers)
         text = self._html(images)
         if path is not None:
             files.atomic_write_text(path, text)
@@ -179,16 +184,16 @@ class StudyResult:
             except ValueError:
                 stored = {}
         same = isinstance(stored, dict) and stored.get("inputs") == inputs
-        images = {}
-        for name, fig in self.figures.items():
+        images: dict[str, bytes] = {}
+        for name in self.figures:
             path = directory / f"{name}.png"
             if same and path.is_file():
                 png = files.read_bytes(path, what="figure")
                 if hashlib.sha256(png).hexdigest() == stored.get("png", {}).get(name):
                     images[name] = png
-                    continue
-            images[name] = figure_to_png(fig, dpi=self.study.report.dpi)
-        return images
+        drawn = render_pngs(self.figures, [name for name in self.figures if name not in images],
+                            dpi=self.study.report.dpi, workers=self.workers)
+        return {name: images[name] if name in images else drawn[name] for name in self.figures}
 
 
 def study_metrics(study: Study) -> tuple[Metric, ...]:

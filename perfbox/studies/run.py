@@ -62,12 +62,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from perfbox import files
 from perfbox.aircraft.model import load_aircraft
 from perfbox.errors import FileAccessError, StudyError
 from perfbox.flight.profile import fly_batch as real_fly_batch
+from perfbox.plots.figures import FigureSet
 from perfbox.resources import data_dir
 from perfbox.studies import analysis, report
 from perfbox.studies import figures as figs
@@ -394,7 +394,8 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
     result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, summary=summary,
                          failures=columns.failures, figures=figures, histories=histories,
                          out=directory, notes=tuple(notes), analysis=analysed,
-                         baseline=baseline, trip=trip, twist_limit=twist_limit)
+                         baseline=baseline, trip=trip, twist_limit=twist_limit,
+                         workers=workers)
     if directory is not None:
         result.write(directory)
     return result
@@ -464,43 +465,48 @@ def _example_histories(fly: FlyBatch, aircraft: Any, study: Study, sampler: Scen
 
 
 def _figures(study: Study, columns: ResultColumns, histories: pd.DataFrame | None,
-             notes: list[str]) -> dict[str, Figure]:
+             notes: list[str]) -> FigureSet:
+    """The study's figures, each made when first asked for (its name known now)."""
     compared = compared_strategies(study)
     common = {"reference": study.reference, "all_strategies": study.strategies}
     metrics = study_metrics(study)
-    figures: dict[str, Figure] = {}
+    figures = FigureSet()
     if histories is not None:
         scenario = int(histories.attrs.get("example", histories["scenario_id"].iloc[0]))
-        figures["example_flight"] = figs.example_flight_figure(
+        figures.add("example_flight", lambda: figs.example_flight_figure(
             histories[histories["scenario_id"] == scenario], study.strategies,
-            title=f"{study.name}: scenario {scenario}")
+            title=f"{study.name}: scenario {scenario}"), weight=2)
         if histories["scenario_id"].nunique() > 1:
-            figures["trajectories"] = figs.trajectories_figure(
+            figures.add("trajectories", lambda: figs.trajectories_figure(
                 histories, study.strategies, title=f"{study.name}: every scenario's flight",
-                highlight=scenario)
+                highlight=scenario), weight=2 * len(study.strategies))
     bars = study.report.max_bar_scenarios
     ids = columns.figure_ids(first=bars)
     if len(ids) < columns.n:
         notes.append(f"The distribution, box and input figures draw {len(ids):,} of the "
                      f"{columns.n:,} scenarios, evenly spaced; the tables use every scenario.")
     results = columns.frame(ids)
-    figures["delta_pct_bars"] = figs.delta_bars_figure(
-        results, [m for m in metrics if m.key in ("time", "fuel", "distance")], compared,
-        max_scenarios=bars, total=columns.n, **common)
-    figures["delta_distributions"] = figs.delta_distribution_figure(
-        results, metrics, compared, **common)
-    figures["delta_boxes"] = figs.delta_box_figure(results, metrics, compared, **common)
-    by_input = figs.delta_inputs_figure(results, metrics, compared, **common)
-    if by_input is not None:
-        figures["delta_inputs"] = by_input
+    panels = len(metrics) * len(compared)
+    compared_bars = [m for m in metrics if m.key in ("time", "fuel", "distance")]
+    figures.add("delta_pct_bars", lambda: figs.delta_bars_figure(
+        results, compared_bars, compared, max_scenarios=bars, total=columns.n, **common),
+        weight=len(compared_bars) * len(compared))
+    figures.add("delta_distributions", lambda: figs.delta_distribution_figure(
+        results, metrics, compared, **common), weight=panels)
+    figures.add("delta_boxes", lambda: figs.delta_box_figure(
+        results, metrics, compared, **common), weight=panels)
+    by_input = figs.delta_inputs_panels(results, metrics, compared)
+    if by_input:
+        figures.add("delta_inputs", lambda: figs.delta_inputs_figure(
+            results, metrics, compared, **common), weight=by_input)
     if study.kind is StudyKind.CRUISE:
         rate = next(m for m in metrics if m.key == "fuel_rate")
-        cruise_map = figs.cruise_map_figure(results, rate, compared,
-                                              reference=study.reference)
-        if cruise_map is not None:
-            figures["cruise_fuel_map"] = cruise_map
+        if figs.has_cruise_map(results, rate):
+            figures.add("cruise_fuel_map", lambda: figs.cruise_map_figure(
+                results, rate, compared, reference=study.reference), weight=len(compared) * 3)
     if study.kind is StudyKind.CLIMB_CRUISE:
-        figures["delta_fuel_time"] = figs.delta_bars_figure(
-            results, [m for m in metrics if m.key in ("fuel", "time")], compared,
-            max_scenarios=bars, total=columns.n, percent=False, **common)
+        fuel_time = [m for m in metrics if m.key in ("fuel", "time")]
+        figures.add("delta_fuel_time", lambda: figs.delta_bars_figure(
+            results, fuel_time, compared, max_scenarios=bars, total=columns.n,
+            percent=False, **common), weight=len(fuel_time) * len(compared))
     return figures
