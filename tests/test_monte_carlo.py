@@ -205,7 +205,7 @@ def _comparable(result) -> pd.DataFrame:
 
 
 def test_one_and_two_workers_and_any_chunking_give_identical_results(tmp_path):
-    base = run(mc_study(uncertainty=True), workers=1)
+    base = run(mc_study(uncertainty=True), workers=1, out=tmp_path / "one")
     pooled = run(mc_study(uncertainty=True), workers=2, out=tmp_path / "two")
     rechunked = mc_study()
     rechunked["run"]["chunk_size"] = 24
@@ -217,6 +217,10 @@ def test_one_and_two_workers_and_any_chunking_give_identical_results(tmp_path):
     assert "sensitivity" not in pooled.figures  # FakeFlight's Δ% do not vary with the inputs
     assert set(analysis.FIGURES) == set(outputs.ANALYSIS_FIGURES)
     assert (tmp_path / "two" / "intervals.csv").exists()
+    # the figures drawn one after the other (one worker) and in parallel (two): same bytes
+    pngs = {d: {p.name: p.read_bytes() for p in (tmp_path / d).glob("*.png")}
+            for d in ("one", "two")}
+    assert len(pngs["one"]) == len(base.figures) and pngs["one"] == pngs["two"]
 
 
 def test_a_dask_local_cluster_gives_identical_results():

@@ -29,6 +29,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
+from matplotlib.ticker import FixedLocator
 from matplotlib.transforms import Bbox
 
 from perfbox.files import atomic_write_bytes
@@ -58,6 +59,10 @@ def place_axes(figure: Figure, *, pad: float = PAD) -> Figure:
     axes, a colorbar beside it) is measured once, and the grid's outer margins and the
     spaces between its rows and columns are set to the largest overhang on each side
     plus ``pad`` [font size]. The figure keeps no layout engine, so a save draws it once.
+
+    The major ticks measured are kept (a fixed locator per axis): resized, an axes would
+    otherwise choose its ticks again, and labels of another width could cross the
+    margins that were measured for the first ones.
     """
     groups: dict[Any, list[Axes]] = {}
     for ax in figure.axes:
@@ -77,6 +82,8 @@ def place_axes(figure: Figure, *, pad: float = PAD) -> Figure:
         box = Bbox.union([ax.get_position(original=True) for ax in members])
         tight = Bbox.union([ax.get_tightbbox(renderer, for_layout_only=True)
                             for ax in members])
+        for ax in members:  # the ticks measured are the ticks drawn (see above)
+            _freeze_ticks(ax)
         r, c = spec.rowspan, spec.colspan
         left[r, c.start] = np.maximum(left[r, c.start], box.x0 * width_in - tight.x0 / dpi)
         right[r, c.stop - 1] = np.maximum(right[r, c.stop - 1],
@@ -105,6 +112,14 @@ def place_axes(figure: Figure, *, pad: float = PAD) -> Figure:
         title.set_y(1.0 - pad_in / height_in)
         title.set_verticalalignment("top")
     return figure
+
+
+def _freeze_ticks(ax: Axes) -> None:
+    if getattr(ax, "_colorbar", None) is not None:  # a colorbar places its own ticks
+        return
+    for axis in (ax.xaxis, ax.yaxis):
+        if not isinstance(axis.get_major_locator(), FixedLocator):
+            axis.set_major_locator(FixedLocator(axis.get_majorticklocs()))
 
 
 def figure_to_png(figure: Figure, *, dpi: int = 110) -> bytes:
