@@ -213,6 +213,9 @@ def test_one_and_two_workers_and_any_chunking_give_identical_results(tmp_path):
     pd.testing.assert_frame_equal(_comparable(base), _comparable(pooled))
     pd.testing.assert_frame_equal(_comparable(base), _comparable(whole))
     pd.testing.assert_frame_equal(base.analysis.intervals, pooled.analysis.intervals)
+    # the histories kept from the chunks flown here (one worker) equal those flown again
+    # after a pool flew the chunks (two)
+    pd.testing.assert_frame_equal(base.histories, pooled.histories)
     assert {"strategy_distributions", "convergence"} <= set(pooled.figures)
     assert "sensitivity" not in pooled.figures  # FakeFlight's Δ% do not vary with the inputs
     assert set(analysis.FIGURES) == set(outputs.ANALYSIS_FIGURES)

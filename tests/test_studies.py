@@ -352,7 +352,7 @@ def test_fly_batch_gets_the_contract_columns_and_the_run_options():
         assert (call["integrator"], call["climb_step_ft"], call["cruise_step_nmi"],
                 call["accel_step_s"]) == ("euler", 500.0, 10.0, 2.0)
         assert set(call["columns"]) <= {*FLIGHT_FIELDS, "strategy"}
-    assert fake.calls == 5 + 1  # five chunks and the example histories
+    assert fake.calls == 5  # five chunks, which also give the example histories
 
 
 def test_same_seed_gives_an_identical_results_csv(tmp_path):
@@ -486,6 +486,17 @@ def test_a_resumed_complete_study_reads_its_figures_back_instead_of_drawing(tmp_
     assert len(drawn) == 2 * n_figures + 1
 
 
+def test_a_study_flown_here_keeps_its_chunks_histories_for_the_figures():
+    """Flown in this process, the chunks' own flights give the example histories: the
+    example scenarios are not flown a second time (one fly_batch call per chunk)."""
+    fly = FakeFlight()
+    result = run(small_study(), fly_batch=fly)
+    assert fly.calls == -(-result.n_scenarios // 3)  # chunks of 3 scenarios
+    ok = result.results.groupby("scenario_id")["status"].agg(lambda s: (s == "ok").all())
+    assert result.histories["scenario_id"].nunique() == min(int(ok.sum()), 30)
+    assert set(result.histories["strategy"]) == set(result.study.strategies)
+
+
 def test_a_study_of_one_chunk_flies_in_this_process_whatever_the_workers():
     """With every scenario in one chunk a pool would only start workers: the chunk is flown
     here (the flight function sees this process's id) with the same results."""
@@ -512,7 +523,7 @@ def test_a_changed_study_is_refused_unless_forced(tmp_path):
         run(small_study(seed=9), out=tmp_path)
     fake = FakeFlight()
     run(small_study(seed=9), out=tmp_path, force=True, fly_batch=fake)
-    assert fake.calls == 5 + 1
+    assert fake.calls == 5  # every chunk again (the example histories among them)
     run(small_study(seed=9), out=tmp_path / "x")
     assert ((tmp_path / "results.csv").read_bytes()
             == (tmp_path / "x" / "results.csv").read_bytes())

@@ -357,12 +357,16 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
         if not stored:
             held[first] = compared.reset_index(drop=True)
 
-    stream_chunks(definition, aircraft, fly_batch, sampler, directory, on_chunk=on_chunk,
+    size = definition.run.chunk_size
+    inline = executor == "local" and (workers <= 1 or n <= size)  # as run_chunks decides
+    flown = (_KeepHistories(fly_batch, len(definition.strategies),
+                            MAX_TRAJECTORIES + SPARE_TRAJECTORIES,
+                            definition.report.example_scenario) if inline else fly_batch)
+    stream_chunks(definition, aircraft, flown, sampler, directory, on_chunk=on_chunk,
                   progress=progress, workers=workers, executor=executor,
                   scheduler=scheduler, n=n)
     columns = collector.finish()
     order = sorted(firsts)
-    size = definition.run.chunk_size
     k = len(definition.strategies)
 
     def chunks() -> Iterator[pd.DataFrame]:
@@ -377,7 +381,8 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
 
     notes: list[str] = []
     histories = _example_histories(fly_batch, aircraft, definition, sampler, columns,
-                                   directory, notes)
+                                   directory, notes,
+                                   kept=flown.kept if isinstance(flown, _KeepHistories) else {})
     compared = compared_strategies(definition)
     summary = summarize_columns(columns, metrics, compared)
     figures = _figures(definition, columns, histories, notes)
@@ -413,15 +418,48 @@ def _kept_inputs(study: Study) -> set[str]:
 # ------------------------------------------------------------------ histories, figures
 
 MAX_TRAJECTORIES = 30
-"""Scenarios whose flights the trajectory figure overlays (each flown again with histories)."""
+"""Scenarios whose flights the trajectory figure overlays (each flown again with histories,
+unless the chunks were flown in this process and kept them: :class:`_KeepHistories`)."""
+SPARE_TRAJECTORIES = 10
+"""Scenarios beyond :data:`MAX_TRAJECTORIES` whose histories an in-process run keeps, so
+that a few failed scenarios among the first do not send it back to fly them again."""
+
+
+class _KeepHistories:
+    """``fly_batch`` asked for histories, keeping those of the runs of the first ``first``
+    scenarios (and of the ``example`` one) by run id, for the figures: a study flown in
+    this process then flies its example scenarios once, not a second time."""
+
+    def __init__(self, fly: FlyBatch, n_strategies: int, first: int, example: int) -> None:
+        self.fly, self.n_strategies = fly, n_strategies
+        self.first, self.example = first, example
+        self.kept: dict[int, pd.DataFrame] = {}
+        self.keeping = True
+
+    def __call__(self, aircraft: Any, scenarios: pd.DataFrame, **options: Any) -> Any:
+        scenario_ids = np.asarray(scenarios.index) // self.n_strategies
+        wanted = (scenario_ids < self.first) | (scenario_ids == self.example)
+        if not (self.keeping and wanted.any()):
+            return self.fly(aircraft, scenarios, **options)
+        try:
+            summary, histories = self.fly(aircraft, scenarios, histories=True, **options)
+        except Exception:  # flown as asked, without histories (they are flown again later)
+            self.keeping = False
+            return self.fly(aircraft, scenarios, **options)
+        for run_id in scenarios.index[wanted]:
+            if run_id in histories.index:
+                self.kept[int(run_id)] = histories.loc[run_id].reset_index(drop=True)
+        return summary
 
 
 def _example_histories(fly: FlyBatch, aircraft: Any, study: Study, sampler: ScenarioSampler,
                        columns: ResultColumns, directory: Path | None,
-                       notes: list[str]) -> pd.DataFrame | None:
-    """Fly the scenarios again with histories (cached in ``DIR/histories.csv``): the
-    first :data:`MAX_TRAJECTORIES` scenarios with every strategy ok, the example
-    scenario first among them (its id in ``attrs["example"]``)."""
+                       notes: list[str], kept: Mapping[int, pd.DataFrame] | None = None
+                       ) -> pd.DataFrame | None:
+    """The histories of the first :data:`MAX_TRAJECTORIES` scenarios with every strategy
+    ok, the example scenario first among them (its id in ``attrs["example"]``): those
+    ``kept`` by run id when the chunks' own flights hold them all, else flown again (and
+    cached in ``DIR/histories.csv``)."""
     all_ok = columns.all_ok()
     ok_ids = np.flatnonzero(all_ok)
     if not len(ok_ids):
@@ -443,12 +481,21 @@ def _example_histories(fly: FlyBatch, aircraft: Any, study: Study, sampler: Scen
             stored.attrs["example"] = wanted
             return stored
     rows = expand_runs(study, pd.concat([sampler.block(i, i + 1) for i in chosen]))
+    kept = kept or {}
     try:
-        _, histories = fly(aircraft, flight_frame(rows), histories=True, **flight_options(study))
+        if all(int(run_id) in kept for run_id in rows.index):
+            def history_of(run_id: int) -> pd.DataFrame:
+                return kept[int(run_id)].copy()
+        else:
+            _, histories = fly(aircraft, flight_frame(rows), histories=True,
+                               **flight_options(study))
+
+            def history_of(run_id: int) -> pd.DataFrame:
+                return histories.loc[run_id].reset_index(drop=True)
         pieces = []
         for run_id, sid, strategy in zip(rows.index, rows["scenario_id"], rows["strategy"],
                                          strict=True):
-            history = histories.loc[run_id].reset_index(drop=True)
+            history = history_of(run_id)
             history.insert(0, "strategy", strategy)
             history.insert(0, "scenario_id", int(sid))
             pieces.append(history)
