@@ -6,7 +6,7 @@ grid of axes out once, from one measurement of what every axes holds (tick label
 labels, titles, legends, inset axes) and of the figure's suptitle, so that saving it
 draws it once. A figure with a layout engine (``layout="constrained"``) is drawn twice
 per save, once to lay it out and once to render, and constrained layout measures every
-axes twice more: about three times the work for the same picture.
+axes twice on top of that.
 
 Many figures. A :class:`FigureSet` names figures and makes each when first asked for;
 :func:`render_pngs` draws a set's PNGs, in forked processes when asked for more than one
@@ -215,6 +215,21 @@ def render_pngs(figures: Mapping[str, Figure], names: Sequence[str] | None = Non
     forked from this one (so they share its data without copying or pickling it) make
     and draw one figure at a time each, the heaviest first (``FigureSet.weight``); the
     bytes are the same as drawn here (the same figure code on the same data).
+
+    Parameters
+    ----------
+    figures : mapping of str to Figure
+        A :class:`FigureSet` (its figures made where they are drawn) or any mapping.
+    names : sequence of str, optional
+        The figures to draw (default: every one).
+    dpi : int
+        Resolution [1/in].
+    workers : int
+        Processes to draw in [-] (1: here).
+
+    Returns
+    -------
+    dict of str to bytes
     """
     names = list(figures) if names is None else list(names)
     if len(names) < 2 or not parallel_drawing(workers):
