@@ -203,6 +203,33 @@ def _tables(aero: AeroModel) -> FloatArray | None:
 MACH, CG, WEIGHT, QS, QSC, MASS, KV1, KW, THRUST, GAMMA, MOMENT, INERTIA = range(12)
 
 
+def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The arrays the compiled functions read a problem from (where :func:`applies`).
+
+    Returns
+    -------
+    data : ndarray, shape (12, n)
+        The per-point inputs, rows :data:`MACH` ... :data:`INERTIA`.
+    constants : ndarray, shape (7,)
+        φ_T [rad], d_T [m], k, k_x, k_z [-], i_t [rad], x_ref [% MAC].
+    tables : ndarray
+        The tables of :func:`_tables`.
+    """
+    s = problem.s
+    aero = problem.ac.aero
+    tables = _tables(aero)
+    assert tables is not None
+    zeros = np.zeros(s.size)
+    data = np.stack([s.mach, s.cg_pct_mac, problem.weight, problem.qs, problem.qsc, s.mass,
+                     problem.kv1, s.wind_factor, s.thrust, s.gamma,
+                     zeros if problem.moment is None else problem.moment,
+                     zeros if problem.inertia is None else problem.inertia]).astype(float)
+    af = aero.airframe
+    constants = np.array([problem.phi, problem.d_t, aero._k, aero._kx, aero._kz,
+                          aero._incidence, af.x_ref_pct_mac], dtype=float)
+    return data, constants, tables
+
+
 def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float,
            max_iter: int = 40) -> BatchSolution:
     """Solve a problem with the compiled kernel (where :func:`applies`).
@@ -227,17 +254,8 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
     """
     s = problem.s
     aero = problem.ac.aero
-    tables = _tables(aero)
-    assert tables is not None
+    data, constants, tables = point_inputs(problem)
     n = s.size
-    zeros = np.zeros(n)
-    data = np.stack([s.mach, s.cg_pct_mac, problem.weight, problem.qs, problem.qsc, s.mass,
-                     problem.kv1, s.wind_factor, s.thrust, s.gamma,
-                     zeros if problem.moment is None else problem.moment,
-                     zeros if problem.inertia is None else problem.inertia]).astype(float)
-    af = aero.airframe
-    constants = np.array([problem.phi, problem.d_t, aero._k, aero._kx, aero._kz,
-                          aero._incidence, af.x_ref_pct_mac], dtype=float)
     terms = problem.twist_terms
     if terms is None:
         g, alpha_range, twist = np.zeros((1, 3, 1)), (0.0, 0.0), False
@@ -259,7 +277,8 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
 _COMPILED: list[str] = []  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_cell", "_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
-           "_winglet", "_coefficients", "_residual_jacobian")
+           "_winglet", "_table_values", "_angles", "_combined", "_coefficients", "_state",
+           "_residual", "_residual_jacobian")
 """Inlined by numba into their callers: a compiled call that passes arrays counts their
 references (atomic operations), which costs more than most of these functions
 themselves. The driver evaluates the residuals at one place, and the lookups of a
@@ -447,6 +466,78 @@ def _winglet(g: FloatArray, k: int, alpha: float, alpha_lo_deg: float, alpha_hi_
 
 
 @_per_point
+def _table_values(tables: FloatArray, constants: FloatArray, alpha: float, dstab: float,
+                  mach: float) -> tuple[Any, ...]:
+    """The six tables at one point: the wing-body tables at (α, M), then the tail tables
+    at (α_ht, M), with α_ht = α − ε + δ_stab + i_t.
+
+    Returns
+    -------
+    tuple
+        C_L,wb, C_D,wb, C_M,wb, ε and their α slopes, then C_L,ht, C_D,ht and their α_ht
+        slopes, as (value, slope) pairs in that order, and whether every table was
+        evaluated in its range.
+    """
+    cell = (0, 0, 0.0, 0.0, 0.0, True)  # (no previous cell for the first table)
+    cl_w = dcl_w = cd_w = dcd_w = cm_w = dcm_w = eps = de_da = 0.0
+    in_range = True
+    for t in range(4):
+        value, slope, cell = _lookup(tables, t, alpha, mach, cell)
+        in_range = in_range and cell[5]
+        if t == 0:
+            cl_w, dcl_w = value, slope
+        elif t == 1:
+            cd_w, dcd_w = value, slope
+        elif t == 2:
+            cm_w, dcm_w = value, slope
+        else:
+            eps, de_da = value, slope
+    a_ht = alpha - eps + dstab + constants[5]
+    cell = (0, 0, 0.0, 0.0, 0.0, True)
+    cl_h = dclh_dah = cd_h = dcdh_dah = 0.0
+    for t in range(4, 6):
+        value, slope, cell = _lookup(tables, t, a_ht, mach, cell)
+        in_range = in_range and cell[5]
+        if t == 4:
+            cl_h, dclh_dah = value, slope
+        else:
+            cd_h, dcdh_dah = value, slope
+    return (cl_w, dcl_w, cd_w, dcd_w, cm_w, dcm_w, eps, de_da, cl_h, dclh_dah, cd_h,
+            dcdh_dah, in_range)
+
+
+@_per_point
+def _angles(eps: float, alpha: float) -> tuple[float, float, float, float]:
+    """cos ε, sin ε, cos α, sin α (which :func:`_combined` takes)."""
+    return math.cos(eps), math.sin(eps), math.cos(alpha), math.sin(alpha)
+
+
+@_per_point
+def _combined(constants: FloatArray, cl_w: float, cd_w: float, cm_w: float, cl_h: float,
+              cd_h: float, angles: tuple[float, float, float, float], cg: float
+              ) -> tuple[Any, ...]:
+    """C_L, C_D and C_M about the CG of the wing-body coefficients (with any winglet
+    increments) and the tail's, as :meth:`perfbox.aircraft.aero.AeroModel.coefficients`
+    combines them; ``angles`` are those of the downwash ε and α (:func:`_angles`).
+
+    Returns
+    -------
+    tuple
+        C_L, C_D, C_M (about the reference point), C_M,cg and the CG's offset from the
+        reference point [MAC], which the slopes use.
+    """
+    kk, kx, kz = constants[2], constants[3], constants[4]
+    ce, se, ca, sa = angles
+    l_cos, d_sin, d_cos, l_sin = cl_h * ce, cd_h * se, cd_h * ce, cl_h * se
+    cl = cl_w + kk * (l_cos - d_sin)
+    cd = cd_w + kk * (d_cos + l_sin)
+    cm = cm_w + kz * (d_cos - l_sin) - kx * (l_cos + d_sin)
+    dx = (cg - constants[6]) / 100.0
+    cm_cg = cm + dx * (cl * ca + cd * sa)
+    return cl, cd, cm, cm_cg, dx
+
+
+@_per_point
 def _coefficients(tables: FloatArray, constants: FloatArray, twist: bool, g: FloatArray,
                   alpha_lo_deg: float, alpha_hi_deg: float, k: int, alpha: float,
                   dstab: float, mach: float, cg: float) -> tuple[Any, ...]:
@@ -478,45 +569,17 @@ def _coefficients(tables: FloatArray, constants: FloatArray, twist: bool, g: Flo
         C_L, C_D, C_M,cg, their α derivatives, their δ_stab derivatives [1/rad], and
         whether every table was evaluated in its range.
     """
-    # the wing-body tables at (alpha, mach), then the tail tables at (alpha_ht, mach)
-    cell = (0, 0, 0.0, 0.0, 0.0, True)  # (no previous cell for the first table)
-    cl_w = dcl_w = cd_w = dcd_w = cm_w = dcm_w = eps = de_da = 0.0
-    in_range = True
-    for t in range(4):
-        value, slope, cell = _lookup(tables, t, alpha, mach, cell)
-        in_range = in_range and cell[5]
-        if t == 0:
-            cl_w, dcl_w = value, slope
-        elif t == 1:
-            cd_w, dcd_w = value, slope
-        elif t == 2:
-            cm_w, dcm_w = value, slope
-        else:
-            eps, de_da = value, slope
-    a_ht = alpha - eps + dstab + constants[5]
-    cell = (0, 0, 0.0, 0.0, 0.0, True)
-    cl_h = dclh_dah = cd_h = dcdh_dah = 0.0
-    for t in range(4, 6):
-        value, slope, cell = _lookup(tables, t, a_ht, mach, cell)
-        in_range = in_range and cell[5]
-        if t == 4:
-            cl_h, dclh_dah = value, slope
-        else:
-            cd_h, dcdh_dah = value, slope
+    (cl_w, dcl_w, cd_w, dcd_w, cm_w, dcm_w, eps, de_da, cl_h, dclh_dah, cd_h, dcdh_dah,
+     in_range) = _table_values(tables, constants, alpha, dstab, mach)
     if twist:
         d_cl, d_cd, d_cm, dd_cl, dd_cd, dd_cm = _winglet(g, k, alpha, alpha_lo_deg,
                                                          alpha_hi_deg)
         cl_w, cd_w, cm_w = cl_w + d_cl, cd_w + d_cd, cm_w + d_cm
         dcl_w, dcd_w, dcm_w = dcl_w + dd_cl, dcd_w + dd_cd, dcm_w + dd_cm
+    angles = _angles(eps, alpha)
+    ce, se, ca, sa = angles
+    cl, cd, _, cm_cg, dx = _combined(constants, cl_w, cd_w, cm_w, cl_h, cd_h, angles, cg)
     kk, kx, kz = constants[2], constants[3], constants[4]
-    ce, se = math.cos(eps), math.sin(eps)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    l_cos, d_sin, d_cos, l_sin = cl_h * ce, cd_h * se, cd_h * ce, cl_h * se
-    cl = cl_w + kk * (l_cos - d_sin)
-    cd = cd_w + kk * (d_cos + l_sin)
-    cm = cm_w + kz * (d_cos - l_sin) - kx * (l_cos + d_sin)
-    dx = (cg - constants[6]) / 100.0
-    cm_cg = cm + dx * (cl * ca + cd * sa)
     # d/d alpha: alpha_ht' = 1 - eps', (cos eps)' = -sin eps eps', (sin eps)' = cos eps eps'
     dah_da = 1.0 - de_da
     dclh, dcdh = dclh_dah * dah_da, dcdh_dah * dah_da
@@ -537,6 +600,50 @@ def _coefficients(tables: FloatArray, constants: FloatArray, twist: bool, g: Flo
     dcm_ds = kz * (d_cos_s - l_sin_s) - kx * (l_cos_s + d_sin_s)
     dcmcg_ds = dcm_ds + dx * (dcl_ds * ca + dcd_ds * sa)
     return (cl, cd, cm_cg, dcl_da, dcd_da, dcmcg_da, dcl_ds, dcd_ds, dcmcg_ds, in_range)
+
+
+@_per_point
+def _state(alpha: float, u: float, data: FloatArray, k: int, unknown: int,
+           constants: FloatArray) -> tuple[Any, ...]:
+    """The terms of the trim equations at one point that do not depend on the
+    aerodynamic coefficients.
+
+    Returns
+    -------
+    tuple
+        The thrust [N], T cos(α + φ_T), T sin(α + φ_T) [N], W sin γ (k_v1 + k_w cos γ),
+        W cos γ [N], the inertia term m dV/dt [N] and the thrust's moment coefficient [-],
+        then sin γ, cos γ, cos(α + φ_T), sin(α + φ_T), which the Jacobian uses.
+    """
+    w, qsc, mass = data[WEIGHT, k], data[QSC, k], data[MASS, k]
+    kv1, kw = data[KV1, k], data[KW, k]
+    thrust, gamma = data[THRUST, k], data[GAMMA, k]
+    moment, inertia = data[MOMENT, k], data[INERTIA, k]
+    if unknown == 2:
+        thrust = u
+        moment = thrust * constants[1] / qsc
+    elif unknown == 0:
+        gamma = u
+    else:
+        inertia = mass * u
+    ta = alpha + constants[0]
+    cos_ta, sin_ta = math.cos(ta), math.sin(ta)
+    sin_g, cos_g = math.sin(gamma), math.cos(gamma)
+    return (thrust, thrust * cos_ta, thrust * sin_ta, w * sin_g * (kv1 + kw * cos_g),
+            w * cos_g, inertia, moment, sin_g, cos_g, cos_ta, sin_ta)
+
+
+@_per_point
+def _residual(state: tuple[Any, ...], w: float, qs: float, cl: float, cd: float,
+              cm_cg: float) -> tuple[float, float, float]:
+    """The scaled residuals of the trim equations from :func:`_state` and the
+    coefficients: (1) and (2) divided by the weight, (3) the moment coefficient."""
+    _, t_cos, t_sin, weight_x, weight_z, inertia, moment = state[:7]
+    lift = qs * cl
+    drag = qs * cd
+    r1 = t_cos - drag - weight_x - inertia
+    r2 = t_sin + lift - weight_z
+    return (r1 / w, r2 / w, cm_cg - moment)
 
 
 @_per_point
@@ -576,24 +683,11 @@ def _residual_jacobian(alpha: float, dstab: float, u: float, data: FloatArray, k
                                alpha, dstab, data[MACH, k], data[CG, k])
     w, qs, qsc, mass = data[WEIGHT, k], data[QS, k], data[QSC, k], data[MASS, k]
     kv1, kw = data[KV1, k], data[KW, k]
-    thrust, gamma = data[THRUST, k], data[GAMMA, k]
-    moment, inertia = data[MOMENT, k], data[INERTIA, k]
+    state = _state(alpha, u, data, k, unknown, constants)
+    residual = _residual(state, w, qs, cl, cd, cm)
+    thrust = state[0]
+    sin_g, cos_g, cos_ta, sin_ta = state[7], state[8], state[9], state[10]
     d_t = constants[1]
-    if unknown == 2:
-        thrust = u
-        moment = thrust * d_t / qsc
-    elif unknown == 0:
-        gamma = u
-    else:
-        inertia = mass * u
-    ta = alpha + constants[0]
-    cos_ta, sin_ta = math.cos(ta), math.sin(ta)
-    sin_g, cos_g = math.sin(gamma), math.cos(gamma)
-    lift = qs * cl
-    drag = qs * cd
-    r1 = thrust * cos_ta - drag - w * sin_g * (kv1 + kw * cos_g) - inertia
-    r2 = thrust * sin_ta + lift - w * cos_g
-    residual = (r1 / w, r2 / w, cm - moment)
     row1 = ((-thrust * sin_ta - qs * dcd_da) / w, -qs * dcd_ds / w)
     row2 = ((thrust * cos_ta + qs * dcl_da) / w, qs * dcl_ds / w)
     row3 = (dcm_da, dcm_ds)

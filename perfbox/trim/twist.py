@@ -24,7 +24,9 @@ is accurate to second order in the small change. The candidates are a
 9-point grid over the range, a parabola through the best grid point and its
 neighbours, then three parabolic refinements on stencils of ±1.5°, ±0.4° and
 ±0.1° around the latest vertex; the best candidate seen wins. The segment
-then trims exactly at the chosen twist. Everything is vectorised over points × candidates.
+then trims exactly at the chosen twist. Everything is vectorised over points × candidates;
+with the compiled trim kernel in use, the same search runs point by point compiled
+(:mod:`perfbox.trim.twist_kernel`), where it covers the trims.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.errors import PerfboxError
+from perfbox.trim import twist_kernel
 from perfbox.trim.assembly import TrimSolution
 from perfbox.trim.balance import Problem, Unknown
 from perfbox.trim.solver import solve_3x3
@@ -266,11 +269,17 @@ def optimise_twist(
     """
     twist_min, twist_max = aircraft.aero.twist_range_deg
     sub = solution.take(choose)
+    m = choose.size
+    grid = np.linspace(twist_min, twist_max, GRID_POINTS)
+    if m and twist_kernel.applies(aircraft, sub):
+        return twist_kernel.search(aircraft, sub, kind=kind, grid=grid,
+                                   stencils=REFINE_STENCILS_DEG, strategy=strategy,
+                                   cost_index_kg_min=cost_index_kg_min,
+                                   ground_speed=ground_speed)
     evaluate = _Candidates(aircraft, sub, kind=kind, code=strategy,
                            cost_index_kg_min=cost_index_kg_min, ground_speed=ground_speed)
-    m = choose.size
     rows = np.arange(m)
-    grid = np.broadcast_to(np.linspace(twist_min, twist_max, GRID_POINTS), (m, GRID_POINTS))
+    grid = np.broadcast_to(grid, (m, GRID_POINTS))
     values = evaluate(grid)
     xs, fs = [grid], [values]
     j = np.clip(np.argmin(values, axis=1), 1, GRID_POINTS - 2)

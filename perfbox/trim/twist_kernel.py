@@ -1,0 +1,353 @@
+"""The winglet twist search compiled point by point (the optional ``fast`` extra, numba).
+
+:func:`perfbox.trim.twist.optimise_twist` evaluates about twenty candidate twists at
+every point of a batch, each by one Newton correction from the solved trim, in numpy
+arrays of points × candidates. This module runs the same search one point at a time in
+code that numba compiles: the same 9-point grid, parabola through the best grid point
+and its neighbours, three parabolic refinements on the stencils of
+:data:`~perfbox.trim.twist.REFINE_STENCILS_DEG` and the final vertex, the best candidate
+seen winning (the first of equal ones). A candidate's objective is that of
+:func:`perfbox.trim.twist.objective`, its residuals those of the compiled trim kernel
+(:mod:`perfbox.trim.kernel`) with the winglet terms of
+:meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
+point's Mach and the candidate's twist in their order of operations.
+
+It covers what the trim kernel covers, with γ or dV/dt as the third unknown (a climb,
+an acceleration, an idle descent); the thrust unknown of level flight, where the fuel
+flow of each candidate is looked up in the engine tables, stays on numpy
+(:func:`applies`). The numpy search stays the reference and is what runs without
+numba or with ``set_kernel("numpy")``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox import atmosphere as atm
+from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.winglet.correction import WingletFit
+from perfbox.trim import kernel
+from perfbox.trim.balance import Problem, Unknown
+
+if TYPE_CHECKING:
+    from perfbox.aircraft.model import Aircraft
+    from perfbox.trim.assembly import TrimSolution
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+KINDS = {"climb": 0, "accel": 1, "level": 2, "descent": 3}
+"""Segment kinds, by their code in the compiled functions."""
+_LEVEL, _DESCENT = KINDS["level"], KINDS["descent"]
+_MIN_TIME, _MAX_DISTANCE, _MIN_FUEL, _MIN_COST = 1, 2, 3, 4
+"""Strategy codes, those of :data:`perfbox.trim.twist.CODES` (a test checks)."""
+_MACH, _CG, _WEIGHT, _QS = kernel.MACH, kernel.CG, kernel.WEIGHT, kernel.QS
+
+
+def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
+    """Whether the compiled search is in use and covers these trims: the compiled trim
+    kernel is in use, the aircraft's winglet correction is a :class:`WingletFit`, the
+    trims are of the clean aircraft with γ or dV/dt unknown."""
+    if kernel.kernel_name() != "numba":
+        return False
+    s = solution.inputs
+    aero = aircraft.aero
+    return (s.config is None and s.unknown in (Unknown.GAMMA, Unknown.DVDT)
+            and isinstance(aero, AeroModel) and isinstance(aero.winglet, WingletFit)
+            and kernel._tables(aero) is not None)
+
+
+def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: FloatArray,
+           stencils: tuple[float, ...], strategy: IntArray, cost_index_kg_min: FloatArray,
+           ground_speed: FloatArray) -> FloatArray:
+    """The best twist of every point of ``solution`` (where :func:`applies`).
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+        The aircraft (its winglet correction a :class:`WingletFit`).
+    solution : TrimSolution
+        The solved trims whose twist is chosen.
+    kind : {"climb", "accel", "level", "descent"}
+        Segment kind (:func:`perfbox.trim.twist.objective`).
+    grid : ndarray
+        The coarse stage's candidates [deg], increasing, at least three.
+    stencils : tuple of float
+        Half-widths of the parabolic stages [deg].
+    strategy : ndarray of int
+        Strategy code of each point.
+    cost_index_kg_min : ndarray
+        Cost index of each point [kg/min].
+    ground_speed : ndarray
+        Ground speed at the solved trim [m/s].
+
+    Returns
+    -------
+    ndarray
+        The chosen twist of each point [deg].
+    """
+    s = solution.inputs
+    fit = aircraft.aero.winglet
+    assert isinstance(fit, WingletFit)
+    problem = Problem(aircraft, s)
+    m = s.size
+    x0 = np.ascontiguousarray(solution.unknowns, dtype=float)
+    r0, jac = problem.fun_jac(x0, np.arange(m))
+    data, constants, tables = kernel.point_inputs(problem)
+    twist_lo, twist_hi = fit.twist_range_deg
+    per_point = np.stack([
+        np.asarray(strategy, dtype=float), np.broadcast_to(cost_index_kg_min / 60.0, (m,)),
+        ground_speed, s.tas, atm.rate_ratio_unchecked(s.altitude, s.isa_dev), solution.gamma,
+        solution.fuel_flow]).astype(float)
+    solve = _compiled()
+    return solve(x0, np.ascontiguousarray(r0), np.ascontiguousarray(jac), data,
+                 kernel._UNKNOWN_CODE[s.unknown], constants, tables,
+                 np.ascontiguousarray(fit._horner), fit.order_twist, fit.order_alpha,
+                 float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
+                 float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
+                 float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
+                 np.array(stencils, dtype=float), KINDS[kind], per_point)
+
+
+# ------------------------------------------------------------------ compiling
+_COMPILED: list[str] = []
+_driver: Callable[..., Any] | None = None
+_INLINE = ("_vertex", "_objective", "_candidate")
+_FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
+                "_newton_step")
+"""The compiled trim kernel's functions the search calls (inlined into it)."""
+
+
+def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
+    _COMPILED.append(func.__name__)
+    return func
+
+
+def _compiled() -> Callable[..., Any]:
+    """The compiled :func:`_search_points`, compiled (or loaded from numba's cache) once,
+    after the trim kernel's functions (which it calls)."""
+    global _driver
+    if _driver is None:
+        import numba
+
+        kernel._compiled()
+        module = globals()
+        for name in _FROM_KERNEL:
+            module[name] = getattr(kernel, name)
+        for name in _COMPILED:
+            inline = "always" if name in _INLINE else "never"
+            jit = numba.njit(cache=True, error_model="numpy", nogil=True, inline=inline)
+            module[name] = jit(module[name])
+        _driver = module["_search_points"]
+    return _driver
+
+
+# the plain functions until _compiled
+_table_values, _winglet = kernel._table_values, kernel._winglet
+_angles, _combined = kernel._angles, kernel._combined
+_state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
+
+
+# ------------------------------------------------------------------ per point
+@_per_point
+def _objective(code: int, kind: int, unknown: int, third: float, ci: float, gs0: float,
+               tas: float, ratio: float, cos_gamma0: float, wf: float) -> float:
+    """The objective of :func:`perfbox.trim.twist.objective` of one candidate whose trim
+    has the third unknown ``third`` (γ [rad] or dV/dt [m/s^2]); ``inf`` where it is not
+    finite. ``ci`` is the cost index [kg/s], ``cos_gamma0`` cos γ of the solved trim."""
+    roc_p = dvdt = 0.0
+    gs = gs0
+    if unknown == 0:
+        roc_p = tas * math.sin(third) * ratio
+        gs = gs0 + tas * (math.cos(third) - cos_gamma0)
+    else:
+        dvdt = third
+    if kind == _LEVEL:
+        per = 1.0 / gs if gs > 0.0 else math.inf
+        value = (wf + ci) * per if code == _MIN_COST else wf * per
+    else:
+        rate = dvdt if unknown == 1 else roc_p
+        if kind == _DESCENT:
+            rate = -roc_p
+        per = 1.0 / rate if rate > 0.0 else math.inf
+        if code == _MIN_TIME:
+            value = per
+        elif code == _MAX_DISTANCE:
+            value = -gs * per if math.isfinite(per) else math.inf
+        elif code == _MIN_FUEL:
+            value = wf * per
+        elif code == _MIN_COST:
+            value = (wf + ci) * per
+        else:
+            value = 0.0
+    return value if math.isfinite(value) else math.inf
+
+
+@_per_point
+def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
+               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
+               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
+               angles: tuple[float, float, float, float], state: tuple[Any, ...],
+               x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
+               unknown: int, constants: FloatArray, kind: int, per_point: FloatArray,
+               cos_gamma0: float) -> float:
+    """The objective of one candidate twist [deg] at point ``k``.
+
+    The winglet terms at the point's Mach polynomials ``q`` and this twist (into
+    ``g``, the steps of ``WingletFit.twist_terms``); the residuals of the
+    solved trim ``x0`` with them, from the point's table values ``clean``
+    (:func:`perfbox.trim.kernel._table_values`, which do not depend on the twist) and
+    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
+    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
+    (``cos_gamma0`` = cos γ of the solved trim)
+    """
+    x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
+         ) - twist_ref
+    for l in range(p_alpha + 1):
+        for c in range(3):
+            row = c * n_twist
+            acc = q[(row + n_twist - 1) * (p_alpha + 1) + l] * x
+            for j in range(n_twist - 2, -1, -1):
+                acc += q[(row + j) * (p_alpha + 1) + l]
+                acc *= x
+            g[l, c, 0] = acc
+    alpha = x0[0, k]
+    d_cl, d_cd, d_cm = _winglet(g, 0, alpha, alpha_lo, alpha_hi)[:3]
+    cl, cd, _, cm_cg = _combined(constants, clean[0] + d_cl, clean[2] + d_cd,
+                                 clean[4] + d_cm, clean[8], clean[10], angles,
+                                 data[_CG, k])[:4]
+    r = _residual(state, data[_WEIGHT, k], data[_QS, k], cl, cd, cm_cg)
+    j = ((jac[0, 0, k], jac[0, 1, k], jac[0, 2, k]), (jac[1, 0, k], jac[1, 1, k], jac[1, 2, k]),
+         (jac[2, 0, k], jac[2, 1, k], jac[2, 2, k]))
+    step = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))
+    return _objective(int(per_point[0, k]), kind, unknown, x0[2, k] + step[2],
+                      per_point[1, k], per_point[2, k], per_point[3, k], per_point[4, k],
+                      cos_gamma0, per_point[6, k])
+
+
+@_per_point
+def _vertex(x0: float, x1: float, x2: float, f0: float, f1: float, f2: float,
+            extend: float) -> float:
+    """The vertex of the parabola through three points, as
+    :func:`perfbox.trim.twist._parabola_vertex` forms it for one row."""
+    num = (x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)
+    den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+    vertex = x1 - 0.5 * num / den
+    best, f_best = x0, f0  # the first of the smallest
+    if f1 < f_best:
+        best, f_best = x1, f1
+    if f2 < f_best:
+        best = x2
+    convex = (math.isfinite(vertex) and den * ((x2 - x1) * (x1 - x0)) > 0.0
+              and math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2))
+    if not convex:
+        return best
+    lo = min(x0, x1, x2) - extend
+    hi = max(x0, x1, x2) + extend
+    return min(max(vertex, lo), hi)
+
+
+@_per_point
+def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
+                   unknown: int, constants: FloatArray, tables: FloatArray,
+                   horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
+                   mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
+                   alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
+                   kind: int, per_point: FloatArray) -> FloatArray:
+    """The search of :func:`perfbox.trim.twist.optimise_twist`, point by point.
+
+    Parameters
+    ----------
+    x0, r0 : ndarray, shape (3, n)
+        The solved trims' unknowns and their residuals.
+    jac : ndarray, shape (3, 3, n)
+        Their Jacobians.
+    data, unknown, constants, tables
+        As :func:`perfbox.trim.kernel._residual_jacobian`.
+    horner : ndarray
+        The fit's Mach-polynomial matrix (``WingletFit._horner``).
+    n_twist, p_alpha : int
+        The fit's twist and α orders.
+    mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, alpha_lo, alpha_hi : float
+        The fit's Mach range, reference twist and twist range [deg], α range [deg].
+    grid, stencils : ndarray
+        The coarse candidates and the refinements' half-widths [deg].
+    kind : int
+        Segment kind (:data:`KINDS`).
+    per_point : ndarray, shape (7, n)
+        Strategy code, cost index [kg/s], ground speed [m/s], TAS [m/s], T_std/T [-],
+        γ [rad] and fuel flow [kg/s] of each point.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The chosen twist [deg].
+    """
+    n = x0.shape[1]
+    out = np.empty(n)
+    q = np.empty(horner.shape[0])
+    g = np.zeros((p_alpha + 1, 3, 1))
+    n_grid, n_stages = grid.size, stencils.size
+    values = np.empty(n_grid)
+    centre = half = 0.0
+    i = 0
+    xs = np.empty(3)
+    fs = np.empty(3)
+    for k in range(n):
+        # the point's Mach polynomial of every (coefficient, twist power, α power)
+        mach_point = data[_MACH, k]
+        mach = mach_lo if mach_point < mach_lo else (
+            mach_hi if mach_point > mach_hi else mach_point)
+        for row in range(horner.shape[0]):
+            acc = horner[row, 0] * 1.0
+            power = 1.0
+            for i in range(1, horner.shape[1]):
+                power = power * mach
+                acc += horner[row, i] * power
+            q[row] = acc
+        clean = _table_values(tables, constants, x0[0, k], x0[1, k], mach_point)
+        angles = _angles(clean[6], x0[0, k])
+        state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)
+        cos_gamma0 = math.cos(per_point[5, k])
+        # one evaluation site (compiled once): the grid, each stencil, the last vertex
+        best_x, best_f = grid[0], math.inf
+        vertex = 0.0
+        for e in range(n_grid + 3 * n_stages + 1):
+            if e < n_grid:
+                x = grid[e]
+            elif e < n_grid + 3 * n_stages:
+                stage, i = divmod(e - n_grid, 3)
+                half = stencils[stage]
+                if i == 0:
+                    centre = min(max(vertex, grid[0] + half), grid[-1] - half)
+                # centre - half, centre + 0, centre + half
+                x = xs[i] = centre + (i - 1.0) * half
+            else:
+                x = vertex
+            f = _candidate(x, k, q, g, n_twist, p_alpha, twist_ref, twist_lo, twist_hi,
+                           alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
+                           unknown, constants, kind, per_point, cos_gamma0)
+            if e == 0 or f < best_f:  # the first of the smallest
+                best_x, best_f = x, f
+            if e < n_grid:
+                values[e] = f
+                if e == n_grid - 1:  # the parabola through the best and its neighbours
+                    j = 0
+                    for i in range(1, n_grid):
+                        if values[i] < values[j]:
+                            j = i
+                    j = min(max(j, 1), n_grid - 2)
+                    vertex = _vertex(grid[j - 1], grid[j], grid[j + 1], values[j - 1],
+                                     values[j], values[j + 1], 0.0)
+            elif e < n_grid + 3 * n_stages:
+                fs[i] = f
+                if i == 2:  # the vertex may lie outside the stencil by one half-width
+                    vertex = min(max(_vertex(xs[0], xs[1], xs[2], fs[0], fs[1], fs[2], half),
+                                     grid[0]), grid[-1])
+        out[k] = best_x
+    return out
