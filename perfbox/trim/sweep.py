@@ -89,24 +89,31 @@ def violations(aircraft: Aircraft, values: dict[str, FloatArray]
     quantity = np.full(n, "", dtype=object)
     value = np.full(n, np.nan)
     limit = np.full(n, np.nan)
+    flagged = np.zeros(n, dtype=bool)  # (a point keeps its first violation)
 
     def flag(name: str, v: FloatArray, bad: np.ndarray, lim: Any, text: Any) -> None:
-        """``text``: the messages (one, or one per point), or a function of the flagged
-        points' values that makes theirs (formatted only where a point is flagged)."""
-        new = bad & (quantity == "")
+        """``text``: one message, one per point, or a function of the flagged points'
+        values that makes theirs (formatted only where a point is flagged)."""
+        new = bad & ~flagged
         if new.any():
+            flagged[new] = True
             quantity[new], value[new] = name, v[new]
             limit[new] = np.broadcast_to(np.asarray(lim, dtype=float), (n,))[new]
             if callable(text):
                 message[new] = np.asarray(text(v[new]), dtype=object)
+            elif isinstance(text, np.ndarray):
+                message[new] = text[new]
             else:
-                message[new] = np.broadcast_to(np.asarray(text, dtype=object), (n,))[new]
+                message[new] = text
 
     def check(name: str, v: FloatArray) -> None:
         bound = envelope.bound(name)
         bad = ~bound.contains(v)
+        if not bad.any():
+            return
         low = (v <= bound.low) if bound.low_open else (v < bound.low)
-        flag(name, v, bad, np.where(low, bound.low, bound.high), envelope.violations(name, v))
+        flag(name, v, bad, np.where(low, bound.low, bound.high),
+             lambda out: [envelope.message(name, float(x)) for x in out])
 
     for name, v in values.items():
         flag(name, v, ~np.isfinite(v), np.nan, f"{name} must be finite")
