@@ -17,7 +17,7 @@ _LAZY = {
     "trim_rating": "perfbox.trim",
     "trim_path": "perfbox.trim",
     "TrimResult": "perfbox.trim",
-    "set_kernel": "perfbox.trim.kernel",
+    "set_kernel": "perfbox.tables.compiled",
     "FlightProfile": "perfbox.flight.profile",
     "Wind": "perfbox.flight.wind",
     "WindTable": "perfbox.flight.wind",

@@ -21,6 +21,7 @@ import pytest
 
 import perfbox
 from perfbox.errors import PerfboxError
+from perfbox.tables import compiled
 from perfbox.trim import kernel
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind, assemble, solve_trim
 from perfbox.trim.balance import Problem
@@ -32,7 +33,7 @@ RTOL = 1e-9  # see the module docstring
 @pytest.fixture(autouse=True)
 def _restore_choice(monkeypatch):
     # each test's set_kernel is undone with its other patches
-    monkeypatch.setattr(kernel, "_chosen", kernel._chosen)
+    monkeypatch.setattr(compiled, "_chosen", compiled._chosen)
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +197,7 @@ def test_unknown_kernel_is_an_error(monkeypatch):
 
 
 def test_numba_missing(monkeypatch):
-    monkeypatch.setattr(kernel, "numba_available", lambda: False)
+    monkeypatch.setattr(compiled, "numba_available", lambda: False)
     monkeypatch.delenv(kernel.ENVIRONMENT, raising=False)
     with pytest.raises(PerfboxError, match=r"needs the numba package.*perfbox\[fast\]"):
         kernel.set_kernel("numba")

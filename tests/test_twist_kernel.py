@@ -17,6 +17,7 @@ import pytest
 
 import perfbox
 from perfbox.aircraft.configuration import Configuration
+from perfbox.tables import compiled
 from perfbox.trim import kernel, twist_kernel
 from perfbox.trim import twist as strat
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind, assemble, solve_trim
@@ -29,7 +30,7 @@ pytest.importorskip("numba")
 
 @pytest.fixture(autouse=True)
 def _restore_choice(monkeypatch):
-    monkeypatch.setattr(kernel, "_chosen", kernel._chosen)
+    monkeypatch.setattr(compiled, "_chosen", compiled._chosen)
 
 
 @pytest.fixture(scope="module")

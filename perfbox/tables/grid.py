@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox.errors import TableError
-from perfbox.tables import Policy, Table
+from perfbox.tables import Policy, Table, compiled, grid_kernel
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -131,6 +131,8 @@ class GridGroup:
             One per axis (of the ``leading`` ones), empty without ``gradient``.
         inside : ndarray of bool, shape (n,)
         """
+        if compiled.kernel_name() == "numba":
+            return self._evaluate_compiled(coords, policy, gradient, leading)
         inside, base, fracs, inv_dx = self._locate(coords, policy)
         indices = base + self._offsets  # flat index of each corner, shape (corners, points)
         wanted = (len(fracs) if leading is None else leading) if gradient else 0
@@ -148,6 +150,27 @@ class GridGroup:
             values = np.where(inside, values, np.nan)
             slopes = [np.where(inside, g, np.nan) for g in slopes]
         return values, slopes, inside
+
+    def _evaluate_compiled(
+        self, coords: list[FloatArray], policy: Policy, gradient: bool, leading: int | None
+    ) -> tuple[FloatArray, list[FloatArray], BoolArray]:
+        """:meth:`evaluate_stacked` by :func:`perfbox.tables.grid_kernel.evaluate`: the
+        bounds, the error and the NaN policy here, the interpolation compiled."""
+        oks = [(x >= lo) & (x <= hi) for x, (lo, hi) in zip(coords, self._limits, strict=True)]
+        inside = oks[0]
+        for ok in oks[1:]:
+            inside = inside & ok
+        outside = not inside.all()
+        if outside and policy == "raise":
+            self._locate(coords, policy)  # raises, naming the first axis and value outside
+        wanted = (len(self.grids) if leading is None else leading) if gradient else 0
+        clip = [outside and not bool(ok.all()) for ok in oks]
+        values, grads = grid_kernel.evaluate(self, coords, clip, wanted)
+        slopes = list(grads)
+        if policy == "nan" and outside:
+            values = np.where(inside, values, np.nan)
+            slopes = [np.where(inside, g, np.nan) for g in slopes]
+        return values, slopes, np.broadcast_to(inside, values.shape[1:]).copy()
 
     def _locate(
         self, coords: list[FloatArray], policy: Policy

@@ -16,11 +16,9 @@ winglet increments those of
 the reference: everything else (the speedbrake unknown, a configuration, the scipy
 method and the scipy fallback of the points that do not converge) is solved by it.
 
-Which path solves is a process-wide choice (:func:`set_kernel`, else the environment
-variable ``PERFBOX_KERNEL``): ``"auto"`` (the default) takes numba when it can be
-imported, ``"numpy"`` never does, ``"numba"`` insists on it. numba is imported, and
-the kernel compiled (or loaded from numba's cache beside this file), on the first
-solve that uses it, never by ``import perfbox``.
+Which path solves is the process-wide choice of :mod:`perfbox.tables.compiled`
+(:func:`set_kernel`, ``PERFBOX_KERNEL``); numba is imported, and the kernel compiled (or
+loaded from numba's cache beside this file), on the first solve that uses it.
 
 The per-point functions below are plain Python until :func:`_compiled` hands them to
 numba; each works on one point, so every point's result is independent of its batch.
@@ -28,9 +26,7 @@ numba; each works on one point, so every point's result is independent of its ba
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
 import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -40,7 +36,15 @@ import numpy.typing as npt
 
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.winglet.correction import TwistTerms, WingletFit
-from perfbox.errors import PerfboxError
+from perfbox.tables import compiled, grid_kernel
+from perfbox.tables.compiled import (  # noqa: F401  (the choice, where it was first)
+    ENVIRONMENT,
+    KERNELS,
+    kernel_name,
+    numba_available,
+    set_kernel,
+)
+from perfbox.tables.grid_kernel import _cell
 from perfbox.trim.balance import Unknown
 from perfbox.trim.solver import BatchSolution
 from perfbox.units import DEG
@@ -50,74 +54,9 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-KERNELS = ("auto", "numpy", "numba")
-"""The choices of :func:`set_kernel` and of ``PERFBOX_KERNEL``."""
-
-ENVIRONMENT = "PERFBOX_KERNEL"
-"""The environment variable that chooses the kernel when :func:`set_kernel` has not."""
-
 _UNKNOWN_CODE = {Unknown.GAMMA: 0, Unknown.DVDT: 1, Unknown.THRUST: 2}
 """The third unknowns the kernel solves for, by their code in the compiled functions."""
 
-_chosen: str | None = None  # the choice of set_kernel (None: the environment's or "auto")
-
-
-# ------------------------------------------------------------------ the choice
-def numba_available() -> bool:
-    """Whether numba can be imported (found without importing it)."""
-    return importlib.util.find_spec("numba") is not None
-
-
-def _checked(name: object, what: str) -> str:
-    if not isinstance(name, str) or name.strip().lower() not in KERNELS:
-        raise PerfboxError(f"{what} = {name!r} is not one of {KERNELS}")
-    name = name.strip().lower()
-    if name == "numba" and not numba_available():
-        raise PerfboxError(f"{what} = 'numba' needs the numba package, which is not installed "
-                           "(pip install 'perfbox[fast]'), or choose 'numpy' or 'auto'")
-    return name
-
-
-def set_kernel(name: str | None) -> str:
-    """Choose the trim solver for the whole process.
-
-    Parameters
-    ----------
-    name : {"auto", "numpy", "numba"} or None
-        ``"auto"``: the compiled kernel when numba is installed, else numpy;
-        ``"numpy"``: always the numpy reference path; ``"numba"``: the compiled kernel
-        (an error when numba is not installed). None: back to the environment variable
-        ``PERFBOX_KERNEL`` (``"auto"`` when it is unset).
-
-    Returns
-    -------
-    str
-        The kernel now in use, ``"numpy"`` or ``"numba"``.
-
-    Raises
-    ------
-    PerfboxError
-        An unknown name, or ``"numba"`` without numba.
-    """
-    global _chosen
-    _chosen = None if name is None else _checked(name, "kernel")
-    return kernel_name()
-
-
-def kernel_name() -> str:
-    """The kernel in use, ``"numpy"`` or ``"numba"`` (see :func:`set_kernel`).
-
-    Raises
-    ------
-    PerfboxError
-        ``PERFBOX_KERNEL`` names an unknown kernel, or ``numba`` without numba.
-    """
-    name = _chosen
-    if name is None:
-        name = _checked(os.environ.get(ENVIRONMENT, "auto") or "auto", ENVIRONMENT)
-    if name == "auto":
-        return "numba" if numba_available() else "numpy"
-    return name
 
 
 def applies(problem: Problem) -> bool:
@@ -276,7 +215,7 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
 
 _COMPILED: list[str] = []  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_cell", "_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
+_INLINE = ("_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
            "_winglet", "_table_values", "_angles", "_combined", "_coefficients", "_state",
            "_residual", "_residual_jacobian")
 """Inlined by numba into their callers: a compiled call that passes arrays counts their
@@ -292,57 +231,18 @@ def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def _compiled() -> Callable[..., Any]:
-    """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once.
-
-    Each marked function's module global is replaced by its numba dispatcher, so that
-    the compiled functions call each other compiled.
-    """
+    """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once
+    (:func:`perfbox.tables.compiled.jit_functions`), with the table kernel's cell search."""
     global _driver
     if _driver is None:
-        import numba  # the optional extra: loaded only when the kernel is used
-
-        module = globals()
-        for name in _COMPILED:
-            inline = "always" if name in _INLINE else "never"
-            jit = numba.njit(cache=True, error_model="numpy", nogil=True, inline=inline)
-            module[name] = jit(module[name])
-        _driver = module["_newton_points"]
+        grid_kernel._compiled()
+        compiled.jit_functions(globals(), _COMPILED, _INLINE,
+                               imported={"_cell": grid_kernel._cell})
+        _driver = globals()["_newton_points"]
     return _driver
 
 
 # ------------------------------------------------------------------ per point
-@_per_point
-def _cell(tables: FloatArray, start: int, size: int, inv_h: float, x: float) -> int:
-    """Cell of ``x`` (inside the grid ``tables[start:start + size]``): the number of
-    interior nodes at or below it.
-
-    As :func:`perfbox.tables.grid.cell_index`: at a node, the cell above it; from the
-    top interior node on, the last cell; NaN, the first (the clip path's convention).
-    On a uniform grid (``inv_h`` = 1/spacing > 0) the cell is computed and corrected
-    by one either way, else found by bisection.
-    """
-    top = size - 2
-    if not x == x:
-        return 0
-    if inv_h > 0.0:
-        # (conditional expressions, not branches: they compile to selects)
-        i = int((x - tables[start]) * inv_h)
-        i = top if i > top else i
-        i = 0 if i < 0 else i
-        up = tables[start + min(i + 1, top + 1)] <= x
-        i = i + 1 if up and i < top else i
-        down = tables[start + i] > x
-        return i - 1 if down and i > 0 else i
-    lo, hi = 0, top  # the answer lies in [lo, hi]
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if tables[start + mid] <= x:
-            lo = mid
-        else:
-            hi = mid - 1
-    return lo
-
-
 @_per_point
 def _locate(tables: FloatArray, t: int, x0: float, x1: float) -> tuple[Any, ...]:
     """The cell of a point in a table's grids, under the ``"clip"`` policy of

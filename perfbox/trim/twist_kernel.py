@@ -31,6 +31,7 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.winglet.correction import WingletFit
+from perfbox.tables import compiled
 from perfbox.trim import kernel
 from perfbox.trim.balance import Problem, Unknown
 
@@ -53,7 +54,7 @@ def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
     """Whether the compiled search is in use and covers these trims: the compiled trim
     kernel is in use, the aircraft's winglet correction is a :class:`WingletFit`, the
     trims are of the clean aircraft with γ or dV/dt unknown."""
-    if kernel.kernel_name() != "numba":
+    if compiled.kernel_name() != "numba":
         return False
     s = solution.inputs
     aero = aircraft.aero
@@ -133,17 +134,10 @@ def _compiled() -> Callable[..., Any]:
     after the trim kernel's functions (which it calls)."""
     global _driver
     if _driver is None:
-        import numba
-
         kernel._compiled()
-        module = globals()
-        for name in _FROM_KERNEL:
-            module[name] = getattr(kernel, name)
-        for name in _COMPILED:
-            inline = "always" if name in _INLINE else "never"
-            jit = numba.njit(cache=True, error_model="numpy", nogil=True, inline=inline)
-            module[name] = jit(module[name])
-        _driver = module["_search_points"]
+        compiled.jit_functions(globals(), _COMPILED, _INLINE,
+                               imported={name: getattr(kernel, name) for name in _FROM_KERNEL})
+        _driver = globals()["_search_points"]
     return _driver
 
 
