@@ -11,7 +11,7 @@ The limits are an operating envelope, of an aircraft or of a database
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -203,14 +203,25 @@ def profile_arrays(profiles: Sequence[FlightProfile] | pd.DataFrame) -> dict[str
 
 
 def flag_rows(messages: npt.NDArray[np.object_], bad: npt.NDArray[np.bool_], text: Any) -> None:
+    """Give the rows ``bad`` that have no message yet the message ``text``: one for all,
+    one per row, or a function of the rows' mask that makes theirs (:func:`_fmt`)."""
+    if not np.any(bad):
+        return
     fill = bad & (messages == "")
     if np.any(fill):
+        if callable(text):
+            messages[fill] = text(fill)
+            return
         texts = np.broadcast_to(np.asarray(text, dtype=object), messages.shape)
         messages[fill] = texts[fill]
 
 
-def _fmt(name: str, values: FloatArray, rule: str) -> npt.NDArray[np.object_]:
-    return np.array([f"{name} = {v:.6g} {rule}" for v in values], dtype=object)
+def _fmt(name: str, values: FloatArray, rule: str) -> Callable[[npt.NDArray[np.bool_]],
+                                                               npt.NDArray[np.object_]]:
+    """The messages ``"name = value rule"`` of the rows a mask selects, formatted only
+    for them (:func:`flag_rows`)."""
+    return lambda rows: np.array([f"{name} = {v:.6g} {rule}" for v in values[rows]],
+                                 dtype=object)
 
 
 def profile_errors(p: dict[str, Any]) -> npt.NDArray[np.object_]:
