@@ -81,7 +81,7 @@ def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
 
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
-_INLINE = ("_cell",)
+_INLINE = ("_cell", "_locate_one", "_blend")
 _driver: Callable[..., Any] | None = None
 
 
@@ -133,6 +133,51 @@ def _cell(grids: FloatArray, start: int, size: int, inv_h: float, x: float) -> i
 
 
 @_per_point
+def _locate_one(x: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatArray,
+                starts: IntArray, sizes: IntArray, inv_h: FloatArray, strides: IntArray,
+                frac: FloatArray, inv_dx: FloatArray) -> int:
+    """The cell of one point ``x`` (d,): its fractions and 1/Δx into ``frac`` and
+    ``inv_dx``, and the flat index of its lower corner (as ``GridGroup._locate``)."""
+    base = 0
+    for k in range(x.size):
+        s, m = starts[k], sizes[k]
+        xk = x[k]
+        if clip[k]:  # NaN stays NaN
+            lo, hi = grids[s], grids[s + m - 1]
+            xk = lo if xk < lo else (hi if xk > hi else xk)
+        i = _cell(grids, s, m, inv_h[k], xk)
+        inv = 1.0 / (grids[s + i + 1] - grids[s + i])
+        frac[k] = (xk - grids[s + i]) * inv
+        inv_dx[k] = inv
+        base += i * strides[k]
+    return base
+
+
+@_per_point
+def _blend(v: FloatArray, frac: FloatArray, inv_dx: FloatArray, g: FloatArray,
+           slopes: int) -> float:
+    """The multilinear value of one table at one point from its cell corners ``v``
+    (2^d, axis 0 the most significant bit; overwritten), and into ``g[a, 0]`` the slope
+    along each of the first ``slopes`` axes, as :func:`perfbox.tables.grid._multilinear`."""
+    size = v.size
+    for k in range(frac.size - 1, -1, -1):
+        half = size // 2
+        f = frac[k]
+        for a in range(k + 1, slopes):  # the slopes found so far, carried
+            for j in range(half):
+                g0 = g[a, 2 * j]
+                g[a, j] = g0 + (g[a, 2 * j + 1] - g0) * f
+        for j in range(half):
+            low = v[2 * j]
+            step = v[2 * j + 1] - low
+            if k < slopes:
+                g[k, j] = step * inv_dx[k]
+            v[j] = low + step * f
+        size = half
+    return v[0]
+
+
+@_per_point
 def _interpolate(points: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatArray,
                  starts: IntArray, sizes: IntArray, inv_h: FloatArray, strides: IntArray,
                  offsets: IntArray, stack: FloatArray, slopes: int
@@ -144,42 +189,19 @@ def _interpolate(points: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatAr
     corners = offsets.size
     values = np.empty((n_tables, n))
     grads = np.empty((slopes, n_tables, n))
+    x = np.empty(d)
     frac = np.empty(d)
     inv_dx = np.empty(d)
     v = np.empty(corners)
     g = np.empty((max(slopes, 1), corners))
     for p in range(n):
-        base = 0
         for k in range(d):
-            s, m = starts[k], sizes[k]
-            x = points[k, p]
-            if clip[k]:  # NaN stays NaN
-                lo, hi = grids[s], grids[s + m - 1]
-                x = lo if x < lo else (hi if x > hi else x)
-            i = _cell(grids, s, m, inv_h[k], x)
-            inv = 1.0 / (grids[s + i + 1] - grids[s + i])
-            frac[k] = (x - grids[s + i]) * inv
-            inv_dx[k] = inv
-            base += i * strides[k]
+            x[k] = points[k, p]
+        base = _locate_one(x, clip, grids, starts, sizes, inv_h, strides, frac, inv_dx)
         for t in range(n_tables):
             for c in range(corners):
                 v[c] = stack[t, base + offsets[c]]
-            size = corners
-            for k in range(d - 1, -1, -1):
-                half = size // 2
-                f = frac[k]
-                for a in range(k + 1, slopes):  # the slopes found so far, carried
-                    for j in range(half):
-                        g0 = g[a, 2 * j]
-                        g[a, j] = g0 + (g[a, 2 * j + 1] - g0) * f
-                for j in range(half):
-                    low = v[2 * j]
-                    step = v[2 * j + 1] - low
-                    if k < slopes:
-                        g[k, j] = step * inv_dx[k]
-                    v[j] = low + step * f
-                size = half
-            values[t, p] = v[0]
+            values[t, p] = _blend(v, frac, inv_dx, g, slopes)
             for a in range(slopes):
                 grads[a, t, p] = g[a, 0]
     return values, grads
