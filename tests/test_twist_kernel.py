@@ -64,6 +64,7 @@ def _both(ac, sol, kind, rng, n):
     (SpeedLaw(TrimKind.RATED, on_mach=False), "climb"),            # γ unknown, MCL
     (SpeedLaw(TrimKind.ACCEL_VS, vs=np.full(300, 5.0)), "accel"),  # dV/dt unknown
     (SpeedLaw(TrimKind.RATED, rating="IDLE", on_mach=False), "descent"),
+    (SpeedLaw(TrimKind.LEVEL), "level"),  # thrust unknown: each candidate's N1, fuel flow
 ])
 def test_search_chooses_the_twist_of_the_numpy_search(ac, law, kind):
     c, rng = _condition(300, 1)
@@ -94,13 +95,13 @@ def test_strategy_codes_are_the_numpy_search_codes():
     assert set(twist_kernel.KINDS) == {"climb", "accel", "level", "descent"}
 
 
-def test_what_stays_on_numpy(ac):
+def test_what_the_compiled_search_covers(ac):
     n = 4
     kernel.set_kernel("numba")
     clean = TrimCondition.at_speed(np.full(n, 9000.0), np.zeros(n), np.full(n, 30000.0),
                                    np.full(n, 25.0), cas=np.full(n, 140.0))
     level = solve_trim(ac, assemble(ac, clean, SpeedLaw(TrimKind.LEVEL)))
-    assert not twist_kernel.applies(ac, level)  # thrust unknown: engine lookups per candidate
+    assert twist_kernel.applies(ac, level)  # with the table engine model
     climb = solve_trim(ac, assemble(ac, clean, SpeedLaw(TrimKind.RATED, on_mach=False)))
     assert twist_kernel.applies(ac, climb)
     flaps = TrimCondition.at_speed(np.full(n, 3000.0), np.zeros(n), np.full(n, 30000.0),
@@ -114,9 +115,9 @@ def test_what_stays_on_numpy(ac):
     assert not twist_kernel.applies(ac, climb)
 
 
-@pytest.mark.parametrize("strategy", ["min_time", "max_distance", "min_cost"])
+@pytest.mark.parametrize("strategy", ["min_time", "max_distance", "min_fuel", "min_cost"])
 def test_flights_are_those_of_the_numpy_search(ac, strategy):
-    # climb + acceleration + cruise: the level segment's search stays on numpy
+    # climb, acceleration and cruise: every segment's search compiled
     rng = np.random.default_rng(3)
     n = 12
     frame = dict(cas2_kt=rng.uniform(260.0, 320.0, n), mach=rng.uniform(0.72, 0.78, n),

@@ -28,7 +28,7 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
 
-class _Packed:
+class Packed:
     """A group's grids, cell strides, corner offsets and values as the compiled lookup
     reads them."""
 
@@ -45,8 +45,29 @@ class _Packed:
         self.offsets = np.ascontiguousarray(group._offsets.reshape(-1))
         self.stack = group._stack
 
+    @classmethod
+    def blank(cls, d: int) -> Packed:
+        """A placeholder of ``d`` axes (for a compiled call that does not look it up)."""
+        out = cls.__new__(cls)
+        out.grids, out.inv_h = np.zeros(2 * d), np.zeros(d)
+        out.starts = np.arange(0, 2 * d, 2, dtype=np.intp)
+        out.sizes = np.full(d, 2, dtype=np.intp)
+        out.strides = np.ones(d, dtype=np.intp)
+        out.offsets = np.zeros(1 << d, dtype=np.intp)
+        out.stack = np.zeros((1, 1 << d))
+        return out
 
-_PACKED: weakref.WeakKeyDictionary[Any, _Packed] = weakref.WeakKeyDictionary()
+
+def packed(group: Any) -> Packed:
+    """The arrays of a :class:`~perfbox.tables.grid.GridGroup` the compiled lookup reads
+    (made once per group)."""
+    found = _PACKED.get(group)
+    if found is None:
+        found = _PACKED[group] = Packed(group)
+    return found
+
+
+_PACKED: weakref.WeakKeyDictionary[Any, Packed] = weakref.WeakKeyDictionary()
 
 
 def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
@@ -70,13 +91,11 @@ def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
     values : ndarray, shape (tables, n)
     slopes : ndarray, shape (slopes, tables, n)
     """
-    packed = _PACKED.get(group)
-    if packed is None:
-        packed = _PACKED[group] = _Packed(group)
+    found = packed(group)
     points = np.ascontiguousarray(np.stack(np.broadcast_arrays(*coords)), dtype=float)
-    return _compiled()(points, np.asarray(clip, dtype=np.bool_), packed.grids, packed.starts,
-                       packed.sizes, packed.inv_h, packed.strides, packed.offsets,
-                       packed.stack, slopes)
+    return _compiled()(points, np.asarray(clip, dtype=np.bool_), found.grids, found.starts,
+                       found.sizes, found.inv_h, found.strides, found.offsets, found.stack,
+                       slopes)
 
 
 # ------------------------------------------------------------------ compiling
@@ -183,7 +202,7 @@ def _interpolate(points: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatAr
                  offsets: IntArray, stack: FloatArray, slopes: int
                  ) -> tuple[FloatArray, FloatArray]:
     """The multilinear interpolation of :func:`perfbox.tables.grid._multilinear`, point by
-    point (arguments of :class:`_Packed` and :func:`evaluate`)."""
+    point (arguments of :class:`Packed` and :func:`evaluate`)."""
     d, n = points.shape
     n_tables = stack.shape[0]
     corners = offsets.size

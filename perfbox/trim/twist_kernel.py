@@ -12,16 +12,18 @@ seen winning (the first of equal ones). A candidate's objective is that of
 :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
 point's Mach and the candidate's twist in their order of operations.
 
-It covers what the trim kernel covers, with γ or dV/dt as the third unknown (a climb,
-an acceleration, an idle descent); the thrust unknown of level flight, where the fuel
-flow of each candidate is looked up in the engine tables, stays on numpy
-(:func:`applies`). The numpy search stays the reference and is what runs without
-numba or with ``set_kernel("numpy")``.
+It covers what the trim kernel covers (:func:`applies`): γ or dV/dt as the third
+unknown (a climb, an acceleration, an idle descent), and the thrust (level flight),
+where each candidate's fuel flow is that of the N1 giving its thrust — the bisection
+of :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust` over the point's thrust
+at the N1 nodes, then the fuel-flow table. The numpy search stays the reference and is
+what runs without numba or with ``set_kernel("numpy")``.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -30,8 +32,9 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet.correction import WingletFit
-from perfbox.tables import compiled
+from perfbox.tables import compiled, grid_kernel
 from perfbox.trim import kernel
 from perfbox.trim.balance import Problem, Unknown
 
@@ -53,12 +56,15 @@ _MACH, _CG, _WEIGHT, _QS = kernel.MACH, kernel.CG, kernel.WEIGHT, kernel.QS
 def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
     """Whether the compiled search is in use and covers these trims: the compiled trim
     kernel is in use, the aircraft's winglet correction is a :class:`WingletFit`, the
-    trims are of the clean aircraft with γ or dV/dt unknown."""
+    trims are of the clean aircraft with γ or dV/dt unknown, or the thrust with the
+    table engine model (:class:`~perfbox.aircraft.engine.EngineModel`)."""
     if compiled.kernel_name() != "numba":
         return False
     s = solution.inputs
     aero = aircraft.aero
-    return (s.config is None and s.unknown in (Unknown.GAMMA, Unknown.DVDT)
+    unknowns = (Unknown.GAMMA, Unknown.DVDT) + (
+        (Unknown.THRUST,) if isinstance(aircraft.engine, EngineModel) else ())
+    return (s.config is None and s.unknown in unknowns
             and isinstance(aero, AeroModel) and isinstance(aero.winglet, WingletFit)
             and kernel._tables(aero) is not None)
 
@@ -101,10 +107,13 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
     r0, jac = problem.fun_jac(x0, np.arange(m))
     data, constants, tables = kernel.point_inputs(problem)
     twist_lo, twist_hi = fit.twist_range_deg
+    level = s.unknown is Unknown.THRUST
+    fuel_flow = np.zeros(m) if level else solution.fuel_flow  # (a candidate's own in level)
     per_point = np.stack([
         np.asarray(strategy, dtype=float), np.broadcast_to(cost_index_kg_min / 60.0, (m,)),
         ground_speed, s.tas, atm.rate_ratio_unchecked(s.altitude, s.isa_dev), solution.gamma,
-        solution.fuel_flow]).astype(float)
+        fuel_flow, s.altitude, s.isa_dev]).astype(float)
+    engine = _Engine.of(aircraft) if level else _Engine.empty()
     solve = _compiled()
     return solve(x0, np.ascontiguousarray(r0), np.ascontiguousarray(jac), data,
                  kernel._UNKNOWN_CODE[s.unknown], constants, tables,
@@ -112,7 +121,49 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
                  float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
                  float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
                  float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
-                 np.array(stencils, dtype=float), KINDS[kind], per_point)
+                 np.array(stencils, dtype=float), KINDS[kind], per_point, *engine.arrays())
+
+
+class _Engine:
+    """The engine tables a level-flight candidate needs: the thrust table's (h, M, ΔISA)
+    grids, N1 nodes and values (the exact N1 inverse of
+    :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust`), and the packed fuel-flow
+    table (:mod:`perfbox.tables.grid_kernel`)."""
+
+    def __init__(self, count: float, thrust_grids: list[FloatArray], n1_nodes: FloatArray,
+                 thrust_values: FloatArray, fuel: Any) -> None:
+        self.count = float(count)
+        self.grids = np.ascontiguousarray(np.concatenate(thrust_grids), dtype=float)
+        self.sizes = np.array([g.size for g in thrust_grids], dtype=np.intp)
+        self.n1 = np.ascontiguousarray(n1_nodes, dtype=float)
+        self.values = np.ascontiguousarray(thrust_values.reshape(-1), dtype=float)
+        self.fuel = fuel
+
+    @classmethod
+    def of(cls, aircraft: Aircraft) -> _Engine:
+        found = _ENGINES.get(aircraft.engine)
+        if found is None:
+            eng = aircraft.engine
+            thrust = eng._thrust
+            group = eng._single["fuel_flow"]
+            found = _ENGINES[eng] = cls(aircraft.engine_spec.count,
+                                       [np.asarray(g, dtype=float) for g in thrust.grids[:3]],
+                                       eng._n1_nodes, thrust.values, grid_kernel.packed(group))
+        return found
+
+    @classmethod
+    def empty(cls) -> _Engine:
+        return _EMPTY
+
+    def arrays(self) -> tuple[Any, ...]:
+        f = self.fuel
+        return (self.count, self.grids, self.sizes, self.n1, self.values, f.grids, f.starts,
+                f.sizes, f.inv_h, f.strides, f.offsets, f.stack)
+
+
+_ENGINES: weakref.WeakKeyDictionary[Any, _Engine] = weakref.WeakKeyDictionary()
+_EMPTY = _Engine(1.0, [np.zeros(2)] * 3, np.zeros(2), np.zeros(16),
+                 grid_kernel.Packed.blank(4))
 
 
 # ------------------------------------------------------------------ compiling
@@ -121,6 +172,8 @@ _driver: Callable[..., Any] | None = None
 _INLINE = ("_vertex", "_objective", "_candidate")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
                 "_newton_step")
+_FROM_GRID = ("_cell", "_locate_one", "_blend")
+"""The table kernel's functions the level-flight candidates call."""
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 
 
@@ -135,8 +188,9 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         kernel._compiled()
-        compiled.jit_functions(globals(), _COMPILED, _INLINE,
-                               imported={name: getattr(kernel, name) for name in _FROM_KERNEL})
+        imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
+        imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
+        compiled.jit_functions(globals(), _COMPILED, _INLINE, imported=imported)
         _driver = globals()["_search_points"]
     return _driver
 
@@ -145,6 +199,7 @@ def _compiled() -> Callable[..., Any]:
 _table_values, _winglet = kernel._table_values, kernel._winglet
 _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
+_cell, _locate_one, _blend = grid_kernel._cell, grid_kernel._locate_one, grid_kernel._blend
 
 
 # ------------------------------------------------------------------ per point
@@ -189,7 +244,7 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
                angles: tuple[float, float, float, float], state: tuple[Any, ...],
                x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
                unknown: int, constants: FloatArray, kind: int, per_point: FloatArray,
-               cos_gamma0: float) -> float:
+               cos_gamma0: float, engine_count: float, fuel: tuple[Any, ...]) -> float:
     """The objective of one candidate twist [deg] at point ``k``.
 
     The winglet terms at the point's Mach polynomials ``q`` and this twist (into
@@ -198,7 +253,9 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
     (:func:`perfbox.trim.kernel._table_values`, which do not depend on the twist) and
     its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
     :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
-    (``cos_gamma0`` = cos γ of the solved trim)
+    (``cos_gamma0`` = cos γ of the solved trim); with the thrust unknown, the fuel flow
+    of the corrected thrust (:func:`_fuel_flow_at` with the arguments ``fuel``, the
+    point's thrust at the N1 nodes first)
     """
     x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
          ) - twist_ref
@@ -219,9 +276,82 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
     j = ((jac[0, 0, k], jac[0, 1, k], jac[0, 2, k]), (jac[1, 0, k], jac[1, 1, k], jac[1, 2, k]),
          (jac[2, 0, k], jac[2, 1, k], jac[2, 2, k]))
     step = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))
-    return _objective(int(per_point[0, k]), kind, unknown, x0[2, k] + step[2],
-                      per_point[1, k], per_point[2, k], per_point[3, k], per_point[4, k],
-                      cos_gamma0, per_point[6, k])
+    third = x0[2, k] + step[2]
+    wf = per_point[6, k]
+    if unknown == 2:  # the thrust: the fuel flow of its N1
+        (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
+         f_strides, f_offsets, f_stack, scratch) = fuel
+        wf = engine_count * _fuel_flow_at(third / engine_count, thrust_nodes, n1_nodes,
+                                          fuel_at, fuel_clip, f_grids, f_starts, f_sizes,
+                                          f_inv_h, f_strides, f_offsets, f_stack, scratch)
+    return _objective(int(per_point[0, k]), kind, unknown, third, per_point[1, k],
+                      per_point[2, k], per_point[3, k], per_point[4, k], cos_gamma0, wf)
+
+
+@_per_point
+def _thrust_nodes(altitude: float, mach: float, isa_dev: float, grids: FloatArray,
+                  sizes: IntArray, values: FloatArray, n_n1: int, out: FloatArray) -> None:
+    """The thrust per engine at every N1 node at one (h, M, ΔISA) into ``out``, as
+    ``EngineModel._cells`` and ``_at_column`` form it: the 8 corners' weights, the
+    product of (f or 1 − f) along h, M, ΔISA, and their sum in corner order."""
+    index = np.empty(3, dtype=np.intp)
+    frac = np.empty(3)
+    start = 0
+    for a in range(3):
+        size = sizes[a]
+        x = altitude if a == 0 else (mach if a == 1 else isa_dev)
+        lo, hi = grids[start], grids[start + size - 1]
+        x = lo if x < lo else (hi if x > hi else x)  # NaN stays NaN
+        i = _cell(grids, start, size, 0.0, x)
+        index[a] = i
+        frac[a] = (x - grids[start + i]) / (grids[start + i + 1] - grids[start + i])
+        start += size
+    strides = (sizes[1] * sizes[2] * n_n1, sizes[2] * n_n1, n_n1)
+    for col in range(n_n1):
+        total = 0.0
+        for corner in range(8):
+            offset = 0
+            weight = 1.0
+            for a in range(3):
+                bit = (corner >> (2 - a)) & 1
+                offset += (index[a] + bit) * strides[a]
+                weight = weight * (frac[a] if bit else 1.0 - frac[a])
+            total += weight * values[offset + col]
+        out[col] = total
+
+
+@_per_point
+def _fuel_flow_at(thrust: float, thrust_nodes: FloatArray, n1_nodes: FloatArray,
+                  fuel_at: FloatArray, fuel_clip: npt.NDArray[np.bool_], f_grids: FloatArray,
+                  f_starts: IntArray, f_sizes: IntArray, f_inv_h: FloatArray,
+                  f_strides: IntArray, f_offsets: IntArray, f_stack: FloatArray,
+                  scratch: FloatArray) -> float:
+    """Fuel flow per engine [kg/s] at the N1 that gives ``thrust`` per engine [N]: the
+    bisection of ``EngineModel.n1_for_thrust`` (``policy="clip"``) over the point's
+    ``thrust_nodes``, then the fuel-flow table at (h, M, ΔISA, N1) (``fuel_at`` holds
+    the point's h, M, ΔISA and receives the N1)."""
+    top = n1_nodes.size - 1
+    low, high = thrust_nodes[0], thrust_nodes[top]
+    fc = min(max(thrust, low), high) if thrust == thrust else thrust
+    lo, hi = 0, top
+    f_lo, f_hi = low, high
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        f_mid = thrust_nodes[mid]
+        if f_mid <= fc:
+            lo, f_lo = mid, f_mid
+        else:
+            hi, f_hi = mid, f_mid
+    fuel_at[3] = n1_nodes[lo] + (fc - f_lo) / (f_hi - f_lo) * (n1_nodes[hi] - n1_nodes[lo])
+    d = fuel_at.size
+    frac, inv_dx = scratch[:d], scratch[d:2 * d]
+    corners = f_offsets.size
+    v = scratch[2 * d:2 * d + corners]
+    base = _locate_one(fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h, f_strides,
+                       frac, inv_dx)
+    for c in range(corners):
+        v[c] = f_stack[0, base + f_offsets[c]]
+    return _blend(v, frac, inv_dx, scratch[2 * d + corners:].reshape((1, -1)), 0)
 
 
 @_per_point
@@ -252,7 +382,11 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                    horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
                    mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
                    alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
-                   kind: int, per_point: FloatArray) -> FloatArray:
+                   kind: int, per_point: FloatArray, engine_count: float, e_grids: FloatArray,
+                   e_sizes: IntArray, n1_nodes: FloatArray, e_values: FloatArray,
+                   f_grids: FloatArray, f_starts: IntArray, f_sizes: IntArray,
+                   f_inv_h: FloatArray, f_strides: IntArray, f_offsets: IntArray,
+                   f_stack: FloatArray) -> FloatArray:
     """The search of :func:`perfbox.trim.twist.optimise_twist`, point by point.
 
     Parameters
@@ -273,9 +407,14 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         The coarse candidates and the refinements' half-widths [deg].
     kind : int
         Segment kind (:data:`KINDS`).
-    per_point : ndarray, shape (7, n)
+    per_point : ndarray, shape (9, n)
         Strategy code, cost index [kg/s], ground speed [m/s], TAS [m/s], T_std/T [-],
-        γ [rad] and fuel flow [kg/s] of each point.
+        γ [rad], fuel flow [kg/s], pressure altitude [m] and ΔISA [K] of each point.
+    engine_count, e_grids, e_sizes, n1_nodes, e_values
+        With the thrust unknown: the number of engines, the thrust table's (h, M, ΔISA)
+        grids (one after the other) and their sizes, its N1 nodes [%] and values [N].
+    f_grids, f_starts, f_sizes, f_inv_h, f_strides, f_offsets, f_stack
+        The fuel-flow table (:class:`perfbox.tables.grid_kernel.Packed`).
 
     Returns
     -------
@@ -292,6 +431,13 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
     i = 0
     xs = np.empty(3)
     fs = np.empty(3)
+    thrust_nodes = np.empty(n1_nodes.size)
+    fuel_at = np.empty(4)
+    fuel_clip = np.ones(4, dtype=np.bool_)
+    scratch = np.empty(8 + 2 * f_offsets.size)
+    # (one argument: a call of more than 30 compiles to a *args call, which is not inlined)
+    fuel = (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
+            f_strides, f_offsets, f_stack, scratch)
     for k in range(n):
         # the point's Mach polynomial of every (coefficient, twist power, α power)
         mach_point = data[_MACH, k]
@@ -308,6 +454,10 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         angles = _angles(clean[6], x0[0, k])
         state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)
         cos_gamma0 = math.cos(per_point[5, k])
+        if unknown == 2:
+            _thrust_nodes(per_point[7, k], mach_point, per_point[8, k], e_grids, e_sizes,
+                          e_values, n1_nodes.size, thrust_nodes)
+            fuel_at[0], fuel_at[1], fuel_at[2] = per_point[7, k], mach_point, per_point[8, k]
         # one evaluation site (compiled once): the grid, each stencil, the last vertex
         best_x, best_f = grid[0], math.inf
         vertex = 0.0
@@ -325,7 +475,8 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                 x = vertex
             f = _candidate(x, k, q, g, n_twist, p_alpha, twist_ref, twist_lo, twist_hi,
                            alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
-                           unknown, constants, kind, per_point, cos_gamma0)
+                           unknown, constants, kind, per_point, cos_gamma0, engine_count,
+                           fuel)
             if e == 0 or f < best_f:  # the first of the smallest
                 best_x, best_f = x, f
             if e < n_grid:
