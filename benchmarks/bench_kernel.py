@@ -1,4 +1,7 @@
-"""The compiled trim kernel (``perfbox[fast]``, numba) against the numpy solver, side by side.
+"""The compiled kernels (``perfbox[fast]``, numba) against numpy, side by side.
+
+``perfbox.set_kernel`` switches all of them at once: the trim solver, the winglet twist
+search and the table lookups.
 
 Run with ``python benchmarks/bench_kernel.py`` (``--quick``: 10^5 trim points instead of
 10^6 and no 10,000-climb batches). BLAS/OpenMP threads are pinned to one before numpy
@@ -12,10 +15,12 @@ Cases:
    tracemalloc does not see);
 2. ``fly_batch`` of 2,000 and 10,000 climbs (``bench_fly.climbs``), ``fixed`` and
    ``min_time``;
-3. one standard climb, ``fly()``;
+3. one standard climb, ``fly()``, ``min_time`` and ``fixed``;
 4. one-off costs, each in a fresh process: ``import numba``; what the first solve with
-   the kernel takes beyond the second (numba imported, the compiled kernel loaded from
-   numba's cache); and the same without a cache (an empty ``NUMBA_CACHE_DIR``: compiled).
+   the kernels takes beyond the second (numba imported, the trim kernel and the table
+   lookups loaded from numba's cache), then the first ``min_time`` flight beyond the
+   second (the twist search loaded); and the same without a cache (an empty
+   ``NUMBA_CACHE_DIR``: compiled).
 """
 
 from __future__ import annotations
@@ -95,7 +100,16 @@ trim()  # numba imported, the kernel loaded (or compiled)
 first = time.perf_counter() - start
 start = time.perf_counter()
 trim()
-print(json.dumps({"seconds": first - (time.perf_counter() - start)}))
+trim_load = first - (time.perf_counter() - start)
+climb = perfbox.FlightProfile(cas2_kt=290.0, mach=0.77, cruise_alt_ft=35000.0)
+fly = lambda: perfbox.fly(ac, climb, mass_kg=30000.0, strategy="min_time")
+start = time.perf_counter()
+fly()  # the twist search loaded (or compiled)
+first = time.perf_counter() - start
+start = time.perf_counter()
+fly()
+print(json.dumps({"seconds": trim_load,
+                  "search_seconds": first - (time.perf_counter() - start)}))
 """
 
 IMPORT = r"""
@@ -122,11 +136,13 @@ def measure(quick: bool, rounds: int) -> list[tuple[str, str, dict[str, float]]]
         for strategy in ("fixed", "min_time"):
             cases.append((f"fly_batch, {n:,} climbs, {strategy}", "/s", n, 1,
                           lambda f=frame, s=strategy: perfbox.fly_batch(ac, f, strategy=s)))
+    cases.append(("one standard climb, fly(), min_time", "ms", 0, 7,
+                  lambda: perfbox.fly(ac, climb, mass_kg=30000.0, strategy="min_time")))
     cases.append(("one standard climb, fly()", "ms", 0, 7,
                   lambda: perfbox.fly(ac, climb, mass_kg=30000.0)))
-    for name in KERNELS:  # warm both paths (the kernel's first call loads it)
+    for name in KERNELS:  # warm both paths (the kernels' first calls load them)
         kernel.set_kernel(name)
-        for _, _, _, _, func in cases[:1] + cases[-1:]:
+        for _, _, _, _, func in cases[:1] + cases[-2:]:
             func()
     results: dict[str, dict[str, float]] = {}
     for _ in range(rounds):
@@ -145,9 +161,13 @@ def measure(quick: bool, rounds: int) -> list[tuple[str, str, dict[str, float]]]
     with tempfile.TemporaryDirectory() as empty:
         once = {
             "import numba": fresh(IMPORT)["seconds"],
-            "first solve, kernel from the cache (import included)": fresh(LOAD)["seconds"],
-            "first solve without a cache (compiled)": fresh(
-                LOAD, NUMBA_CACHE_DIR=empty)["seconds"],
+            **{f"first {what}, {how}": value
+               for how, run in (("from the cache (import included)", fresh(LOAD)),
+                                ("without a cache (compiled)",
+                                 fresh(LOAD, NUMBA_CACHE_DIR=empty)))
+               for what, value in (("solve (trim kernel, table lookups)", run["seconds"]),
+                                   ("min_time flight (twist search)",
+                                    run["search_seconds"]))},
         }
     for case, seconds in once.items():
         rows.append((f"one-off: {case}", "s", {"numba": seconds}))
