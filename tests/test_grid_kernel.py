@@ -20,11 +20,7 @@ from perfbox.tables import compiled
 from perfbox.tables.grid import GridGroup
 
 pytest.importorskip("numba")
-
-
-@pytest.fixture(autouse=True)
-def _restore_choice(monkeypatch):
-    monkeypatch.setattr(compiled, "_chosen", compiled._chosen)
+pytestmark = pytest.mark.usefixtures("kernel_choice")
 
 
 def _groups():

@@ -28,12 +28,7 @@ from perfbox.trim.balance import Problem
 from perfbox.units import FT
 
 RTOL = 1e-9  # see the module docstring
-
-
-@pytest.fixture(autouse=True)
-def _restore_choice(monkeypatch):
-    # each test's set_kernel is undone with its other patches
-    monkeypatch.setattr(compiled, "_chosen", compiled._chosen)
+pytestmark = pytest.mark.usefixtures("kernel_choice")
 
 
 @pytest.fixture(scope="module")

@@ -17,20 +17,15 @@ import pytest
 
 import perfbox
 from perfbox.aircraft.configuration import Configuration
-from perfbox.tables import compiled
 from perfbox.trim import kernel, twist_kernel
 from perfbox.trim import twist as strat
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind, assemble, solve_trim
 from perfbox.units import FT, KT
 
 TWIST_ATOL_DEG = 1e-9  # see the module docstring
+pytestmark = pytest.mark.usefixtures("kernel_choice")
 
 pytest.importorskip("numba")
-
-
-@pytest.fixture(autouse=True)
-def _restore_choice(monkeypatch):
-    monkeypatch.setattr(compiled, "_chosen", compiled._chosen)
 
 
 @pytest.fixture(scope="module")
