@@ -101,22 +101,22 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
     s = solution.inputs
     fit = aircraft.aero.winglet
     assert isinstance(fit, WingletFit)
+    problem = Problem(aircraft, s)
     m = s.size
     x0 = np.ascontiguousarray(solution.unknowns, dtype=float)
-    # (the per-point inputs do not depend on the twist: no winglet terms made for them)
-    data, constants, tables = kernel.point_inputs(Problem(aircraft, s.with_twist(None)))
-    has_twist = s.twist_deg is not None
-    twist = np.broadcast_to(s.twist_deg if has_twist else fit.twist_ref_deg, (m,))
+    r0, jac = problem.fun_jac(x0, np.arange(m))
+    data, constants, tables = kernel.point_inputs(problem)
     twist_lo, twist_hi = fit.twist_range_deg
     level = s.unknown is Unknown.THRUST
     fuel_flow = np.zeros(m) if level else solution.fuel_flow  # (a candidate's own in level)
     per_point = np.stack([
         np.asarray(strategy, dtype=float), np.broadcast_to(cost_index_kg_min / 60.0, (m,)),
         ground_speed, s.tas, atm.rate_ratio_unchecked(s.altitude, s.isa_dev), solution.gamma,
-        fuel_flow, s.altitude, s.isa_dev, twist]).astype(float)
+        fuel_flow, s.altitude, s.isa_dev]).astype(float)
     engine = _Engine.of(aircraft) if level else _Engine.empty()
     solve = _compiled()
-    return solve(x0, has_twist, data, kernel._UNKNOWN_CODE[s.unknown], constants, tables,
+    return solve(x0, np.ascontiguousarray(r0), np.ascontiguousarray(jac), data,
+                 kernel._UNKNOWN_CODE[s.unknown], constants, tables,
                  np.ascontiguousarray(fit._horner), fit.order_twist, fit.order_alpha,
                  float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
                  float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
@@ -169,9 +169,9 @@ _EMPTY = _Engine(1.0, [np.zeros(2)] * 3, np.zeros(2), np.zeros(16),
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_vertex", "_objective", "_candidate", "_terms")
+_INLINE = ("_vertex", "_objective", "_candidate")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
-                "_newton_step", "_residual_jacobian")
+                "_newton_step")
 _FROM_GRID = ("_cell", "_locate_one", "_blend")
 """The table kernel's functions the level-flight candidates call."""
 """The compiled trim kernel's functions the search calls (inlined into it)."""
@@ -199,7 +199,6 @@ def _compiled() -> Callable[..., Any]:
 _table_values, _winglet = kernel._table_values, kernel._winglet
 _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
-_residual_jacobian = kernel._residual_jacobian
 _cell, _locate_one, _blend = grid_kernel._cell, grid_kernel._locate_one, grid_kernel._blend
 
 
@@ -239,11 +238,25 @@ def _objective(code: int, kind: int, unknown: int, third: float, ci: float, gs0:
 
 
 @_per_point
-def _terms(q: FloatArray, twist: float, twist_ref: float, twist_lo: float, twist_hi: float,
-           n_twist: int, p_alpha: int, g: FloatArray, gk: int) -> None:
-    """The winglet terms of one point at a twist [deg] into ``g[:, :, gk]``: from the
-    point's Mach polynomials ``q``, Horner's rule in the twist offset, the steps of
-    :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms`."""
+def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
+               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
+               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
+               angles: tuple[float, float, float, float], state: tuple[Any, ...],
+               x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
+               unknown: int, constants: FloatArray, kind: int, per_point: FloatArray,
+               cos_gamma0: float, engine_count: float, fuel: tuple[Any, ...]) -> float:
+    """The objective of one candidate twist [deg] at point ``k``.
+
+    The winglet terms at the point's Mach polynomials ``q`` and this twist (into
+    ``g``, the steps of ``WingletFit.twist_terms``); the residuals of the
+    solved trim ``x0`` with them, from the point's table values ``clean``
+    (:func:`perfbox.trim.kernel._table_values`, which do not depend on the twist) and
+    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
+    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
+    (``cos_gamma0`` = cos γ of the solved trim); with the thrust unknown, the fuel flow
+    of the corrected thrust (:func:`_fuel_flow_at` with the arguments ``fuel``, the
+    point's thrust at the N1 nodes first)
+    """
     x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
          ) - twist_ref
     for l in range(p_alpha + 1):
@@ -253,38 +266,16 @@ def _terms(q: FloatArray, twist: float, twist_ref: float, twist_lo: float, twist
             for j in range(n_twist - 2, -1, -1):
                 acc += q[(row + j) * (p_alpha + 1) + l]
                 acc *= x
-            g[l, c, gk] = acc
-
-
-@_per_point
-def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
-               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
-               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
-               angles: tuple[float, float, float, float], state: tuple[Any, ...],
-               x0: FloatArray, r0: tuple[float, float, float], jac: tuple[Any, ...],
-               data: FloatArray, unknown: int, constants: FloatArray, kind: int,
-               per_point: FloatArray, cos_gamma0: float, engine_count: float,
-               fuel: tuple[Any, ...]) -> float:
-    """The objective of one candidate twist [deg] at point ``k``.
-
-    The winglet terms at this twist (:func:`_terms`, into ``g``); the residuals of the
-    solved trim ``x0`` with them, less its own ``r0`` (Jacobian ``jac``), from the
-    point's table values ``clean`` (:func:`perfbox.trim.kernel._table_values`, which do
-    not depend on the twist) and
-    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
-    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
-    (``cos_gamma0`` = cos γ of the solved trim); with the thrust unknown, the fuel flow
-    of the corrected thrust (:func:`_fuel_flow_at` with the arguments ``fuel``, the
-    point's thrust at the N1 nodes first)
-    """
-    _terms(q, twist, twist_ref, twist_lo, twist_hi, n_twist, p_alpha, g, 0)
+            g[l, c, 0] = acc
     alpha = x0[0, k]
     d_cl, d_cd, d_cm = _winglet(g, 0, alpha, alpha_lo, alpha_hi)[:3]
     cl, cd, _, cm_cg = _combined(constants, clean[0] + d_cl, clean[2] + d_cd,
                                  clean[4] + d_cm, clean[8], clean[10], angles,
                                  data[_CG, k])[:4]
     r = _residual(state, data[_WEIGHT, k], data[_QS, k], cl, cd, cm_cg)
-    step = _newton_step(jac, (r[0] - r0[0], r[1] - r0[1], r[2] - r0[2]))
+    j = ((jac[0, 0, k], jac[0, 1, k], jac[0, 2, k]), (jac[1, 0, k], jac[1, 1, k], jac[1, 2, k]),
+         (jac[2, 0, k], jac[2, 1, k], jac[2, 2, k]))
+    step = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))
     third = x0[2, k] + step[2]
     wf = per_point[6, k]
     if unknown == 2:  # the thrust: the fuel flow of its N1
@@ -386,8 +377,8 @@ def _vertex(x0: float, x1: float, x2: float, f0: float, f1: float, f2: float,
 
 
 @_per_point
-def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: int,
-                   constants: FloatArray, tables: FloatArray,
+def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
+                   unknown: int, constants: FloatArray, tables: FloatArray,
                    horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
                    mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
                    alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
@@ -400,11 +391,10 @@ def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: i
 
     Parameters
     ----------
-    x0 : ndarray, shape (3, n)
-        The solved trims' unknowns.
-    has_twist : bool
-        Whether they were solved with winglet terms (at the twists of ``per_point``),
-        else at the baseline.
+    x0, r0 : ndarray, shape (3, n)
+        The solved trims' unknowns and their residuals.
+    jac : ndarray, shape (3, 3, n)
+        Their Jacobians.
     data, unknown, constants, tables
         As :func:`perfbox.trim.kernel._residual_jacobian`.
     horner : ndarray
@@ -417,10 +407,9 @@ def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: i
         The coarse candidates and the refinements' half-widths [deg].
     kind : int
         Segment kind (:data:`KINDS`).
-    per_point : ndarray, shape (10, n)
+    per_point : ndarray, shape (9, n)
         Strategy code, cost index [kg/s], ground speed [m/s], TAS [m/s], T_std/T [-],
-        γ [rad], fuel flow [kg/s], pressure altitude [m], ΔISA [K] and the solved
-        twist [deg] of each point.
+        γ [rad], fuel flow [kg/s], pressure altitude [m] and ΔISA [K] of each point.
     engine_count, e_grids, e_sizes, n1_nodes, e_values
         With the thrust unknown: the number of engines, the thrust table's (h, M, ΔISA)
         grids (one after the other) and their sizes, its N1 nodes [%] and values [N].
@@ -435,8 +424,7 @@ def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: i
     n = x0.shape[1]
     out = np.empty(n)
     q = np.empty(horner.shape[0])
-    g = np.zeros((p_alpha + 1, 3, 1))  # a candidate's terms
-    g0 = np.zeros((p_alpha + 1, 3, n))  # the solved trims'
+    g = np.zeros((p_alpha + 1, 3, 1))
     n_grid, n_stages = grid.size, stencils.size
     values = np.empty(n_grid)
     centre = half = 0.0
@@ -462,11 +450,6 @@ def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: i
                 power = power * mach
                 acc += horner[row, i] * power
             q[row] = acc
-        # the solved trim's residuals and Jacobian, which each candidate corrects
-        if has_twist:
-            _terms(q, per_point[9, k], twist_ref, twist_lo, twist_hi, n_twist, p_alpha, g0, k)
-        r0, jac, _ = _residual_jacobian(x0[0, k], x0[1, k], x0[2, k], data, k, unknown,
-                                        constants, tables, has_twist, g0, alpha_lo, alpha_hi)
         clean = _table_values(tables, constants, x0[0, k], x0[1, k], mach_point)
         angles = _angles(clean[6], x0[0, k])
         state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)
