@@ -131,3 +131,13 @@ def test_flights_are_those_of_the_numpy_search(ac, strategy):
                                atol=TWIST_ATOL_DEG)
     for column in ("time_s", "fuel_kg", "distance_km"):
         np.testing.assert_allclose(fast[column], ref[column], rtol=1e-9, err_msg=column)
+
+
+def test_one_compiled_signature_serves_every_segment_kind(ac):
+    # climbs, accelerations, idle descents and cruise call the search with arrays of the
+    # same types: a second signature would compile the whole search a second time
+    kernel.set_kernel("numba")
+    profile = perfbox.FlightProfile(cas2_kt=290.0, mach=0.77, cruise_alt_ft=35000.0,
+                                    total_distance_km=600.0)
+    perfbox.fly(ac, profile, mass_kg=30000.0, strategy="min_fuel")
+    assert len(twist_kernel._search_points.signatures) == 1

@@ -135,8 +135,9 @@ class _Engine:
         self.count = float(count)
         self.grids = np.ascontiguousarray(np.concatenate(thrust_grids), dtype=float)
         self.sizes = np.array([g.size for g in thrust_grids], dtype=np.intp)
-        self.n1 = np.ascontiguousarray(n1_nodes, dtype=float)
-        self.values = np.ascontiguousarray(thrust_values.reshape(-1), dtype=float)
+        # (copies: writable like the placeholder's, so that one compiled signature serves)
+        self.n1 = np.array(n1_nodes, dtype=float)
+        self.values = np.array(thrust_values.reshape(-1), dtype=float)
         self.fuel = fuel
 
     @classmethod
