@@ -320,7 +320,23 @@ def envelope_errors(envelope: OperatingEnvelope, p: dict[str, Any], s: dict[str,
     low, high = s["twist_min_deg"], s["twist_max_deg"]
     flag_rows(msg, np.isnan(low) | np.isnan(high) | ~(low <= high),
               _fmt("twist_min_deg", low, "must not be NaN nor above twist_max_deg"))
+    delay = delay_messages(s["pilot_delay_s"])
+    flag_rows(msg, delay != "", delay)
     return msg
+
+
+MAX_DELAY_S = 120.0
+"""Longest pilot response delay accepted [s] (a response, not a hold)."""
+
+
+def delay_messages(tau: FloatArray) -> npt.NDArray[np.object_]:
+    """Per scenario, why its ``pilot_delay_s`` is refused ('' if it is fine)."""
+    tau = np.asarray(tau, dtype=float)
+    bad = ~((tau >= 0.0) & (tau <= MAX_DELAY_S))
+    out = np.full(tau.size, "", dtype=object)
+    out[bad] = [f"pilot_delay_s = {v:.6g} s is outside [0, {MAX_DELAY_S:g}] s"
+                for v in tau[bad]]
+    return out
 
 
 SCENARIO_DEFAULTS: dict[str, Any] = {
@@ -335,9 +351,11 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "twist_rate_deg_per_s": np.inf,
     "twist_min_deg": -np.inf,
     "twist_max_deg": np.inf,
+    "pilot_delay_s": 0.0,
 }
 """Scenario columns beside the profile fields, and their defaults (the twist actuator's
-rate and travel limits: none by default, the data's twist range being the only limit)."""
+rate and travel limits: none by default, the data's twist range being the only limit; the
+pilot's response delay on arrival, :mod:`perfbox.flight.delay`: none)."""
 TWIST_LIMIT_INPUTS = ("twist_rate_deg_per_s", "twist_min_deg", "twist_max_deg")
 """The scenario columns of the twist actuator (:mod:`perfbox.flight.actuator`)."""
 

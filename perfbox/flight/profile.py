@@ -48,7 +48,7 @@ import pandas as pd
 
 from perfbox import coerce
 from perfbox.errors import EnvelopeError
-from perfbox.flight import display
+from perfbox.flight import delay, display
 from perfbox.flight.emissions import SUMMARY_COLUMNS as EMISSION_COLUMNS
 from perfbox.flight.emissions import EmissionsHistory
 from perfbox.flight.inputs import (
@@ -182,6 +182,8 @@ def _run(
     before["status"].update(history.summary(columns["fuel_kg"]))
     before["status"]["cost_index_kg_min"] = ci
     before["status"]["cost_kg"] = columns["fuel_kg"] + ci * columns["time_s"] / MINUTE
+    if "pilot_delay_s" in frame.columns and seq.descent is not None:
+        before["status"].update(delay.batch_columns(seq, s["pilot_delay_s"]))
     if history.twist_limit:
         after["final_mass_kg"] = {"twist_limited_time_s": np.where(
             flights.status == "ok", seq.twist_limited_time(), np.nan)}
@@ -303,6 +305,7 @@ def fly(
     descent: bool | None = None,
     twist_rate_deg_per_s: float = math.inf,
     twist_travel_deg: tuple[float, float] = (-math.inf, math.inf),
+    pilot_delay_s: float | None = None,
 ) -> FlightResult:
     """Fly one standard profile.
 
@@ -352,6 +355,10 @@ def fly(
         No limit by default.
     twist_travel_deg : (float, float)
         The actuator's travel stops [deg]; by default none beyond the data's range.
+    pilot_delay_s : float, optional
+        A pilot response delay on arrival [s] (:mod:`perfbox.flight.delay`): a flight
+        that descends then has the summary's ``delay_*`` columns, the changes made by
+        flying each deceleration and configuration change of its arrival that late.
 
     Returns
     -------
@@ -379,6 +386,9 @@ def fly(
                cg_pct_mac=coerce.real_scalar("cg_pct_mac", cg_pct_mac), strategy=strategy,
                twist_rate_deg_per_s=coerce.real_scalar(
                    "twist_rate_deg_per_s", twist_rate_deg_per_s, finite=False))
+    if pilot_delay_s is not None:
+        row["pilot_delay_s"] = coerce.real_scalar("pilot_delay_s", pilot_delay_s,
+                                                  finite=False)
     travel = coerce.real_array("twist_travel_deg", twist_travel_deg)
     if travel.shape != (2,):
         raise EnvelopeError(f"twist_travel_deg must be (lowest, highest) [deg], got "

@@ -44,6 +44,7 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.flight import vnav
 from perfbox.flight.approach import approach_backward
+from perfbox.flight.delay import Legs
 from perfbox.flight.descent import (
     Seed,
     decel,
@@ -115,6 +116,7 @@ class DescentRecord:
     constraints: tuple[tuple[str, ...], Any, FloatArray] | None = None  # idents, vnav, [m]
     at_marks_ft: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
     at_marks_kt: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    legs: Legs | None = None  # the flown descent segments' ends (perfbox.flight.delay)
 
     @classmethod
     def empty(cls, n: int, constraints: tuple[tuple[str, ...], Any, FloatArray] | None = None
@@ -122,7 +124,8 @@ class DescentRecord:
         k = 0 if constraints is None else constraints[2].size
         return cls(tod={key: np.full(n, np.nan) for key in ("t", "x", "fuel", "h", "mass")},
                    iterations=np.zeros(n, np.intp), constraints=constraints,
-                   at_marks_ft=np.full((n, k), np.nan), at_marks_kt=np.full((n, k), np.nan))
+                   at_marks_ft=np.full((n, k), np.nan), at_marks_kt=np.full((n, k), np.nan),
+                   legs=Legs.empty(n))
 
 
 def cruise_cut(seq: Sequence, end: FloatArray, top_ft: FloatArray, plan: DescentPlan
@@ -332,6 +335,8 @@ def _record(seq: Sequence, sub: IntArray, rows: IntArray, cruise: SweptSegment,
         fw = forward(part, shift[part.idx])
         flown.append(fw)
         _advance(seq, fw)
+        if record.legs is not None:
+            record.legs.record(fw)
     if record.constraints is not None:
         _check(seq, ids, flown, record)
 

@@ -1,0 +1,898 @@
+"""Pilot response delay on arrival: the planned descent law flown with every change late.
+
+A descent is planned backwards (:mod:`perfbox.flight.tod`); a pilot then flies it
+forwards and makes each change of the arrival a response delay τ [s] after the
+plan has it: the start of every deceleration (``decel_tod``, ``decel_10k``,
+``approach_decel``) and every configuration change of the approach (each flap
+setting, the gear). :func:`fly_delayed_arrival` flies that, forwards, from the
+plan's state at the start of its first deceleration:
+
+- at the start of a deceleration the aircraft holds its speed and configuration
+  for τ on the planned path there (level, or the deceleration's vertical speed;
+  thrust the unknown), then decelerates by the planned law (idle, level or at
+  that vertical speed) to the planned speed;
+- in the approach deceleration, a configuration change the plan makes when the
+  CAS passes a schedule speed is made τ after the flight passes it; meanwhile
+  the deceleration goes on in the previous configuration. The configuration at
+  time t is the planned one of the flight's own state at t − τ. A change still
+  due when the approach speed is reached is made on the final path, τ after its
+  cue; the final ends at the threshold's elevation in the landing configuration;
+- between the changes the planned laws are flown from wherever the flight is:
+  the idle descents at their CAS or Mach down to their planned end altitudes.
+
+The same forward flight is flown with τ = 0 from the same state, and every figure
+is the difference of the two: the delay's effect alone, the forward quadrature's
+own difference from the backward plan cancelling (τ = 0 gives zero, exactly).
+The figures (:data:`DELAY_COLUMNS`): the change in time, ground distance and
+fuel to the threshold (the distance is how much further along the flight reaches
+the threshold's elevation: the sum of the overshoots), and for each deceleration
+the along-track overshoot of its target speed past the point the plan reaches
+it [NM] and the CAS in excess of the plan's at that point [kt]. With a route's
+VNAV constraints, the delayed flight's altitude and CAS at every constrained
+waypoint it flies are checked (:func:`perfbox.flight.vnav.violations`): a missed
+one is named in ``delay_error`` (``delay_status`` ``constraint``).
+
+A plan whose descent has segments of a VNAV-constrained path (level-offs,
+geometric segments, speed-limit decelerations) is not flown delayed: its
+``delay_status`` is ``failed``, saying so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from perfbox import atmosphere as atm
+from perfbox.aircraft.configuration import Configuration
+from perfbox.errors import EnvelopeError
+from perfbox.flight import vnav
+from perfbox.flight.approach import APPROACH_STEP_FACTOR
+from perfbox.flight.descent import IDLE, IdleDescent, subset
+from perfbox.flight.inputs import MAX_DELAY_S
+from perfbox.flight.segments import Accel, NodeStates, subdivide
+from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
+from perfbox.flight.sweep import SweptSegment, sweep
+from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind
+from perfbox.units import DEG, FT, KT, NMI
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+HOLD_STEP_S = 10.0
+"""Largest time step of a hold at constant speed [s]."""
+TIME_TOLERANCE_S = 1e-6
+"""How close to its due time a deceleration is stopped for a configuration change [s]."""
+SECANT_STEPS = 8
+"""Most re-sweeps that place a deceleration's end on a due time."""
+DECELS = ("decel_tod", "decel_10k", "approach_decel")
+"""The decelerations whose start is delayed, in flight order."""
+ARRIVAL = ("decel_tod", "descent_mach", "descent_cas", "decel_10k", "descent_low",
+           "approach_decel", "final")
+"""The planned descent segments flown delayed, in flight order."""
+LEG_KEYS = ("t0", "x0", "m0", "h0", "cas0", "mach0", "h1", "cas1", "t1", "gamma0")
+"""What the delayed flight takes of each planned segment, per scenario (SI)."""
+DELAY_COLUMNS = ("delay_time_s", "delay_distance_km", "delay_fuel_kg",
+                 "delay_overshoot_tod_nm", "delay_excess_tod_kt",
+                 "delay_overshoot_10k_nm", "delay_excess_10k_kt",
+                 "delay_overshoot_approach_nm", "delay_excess_approach_kt",
+                 "delay_status", "delay_error")
+"""Summary columns of a batch with a ``pilot_delay_s`` column that descends."""
+_SHORT = {"decel_tod": "tod", "decel_10k": "10k", "approach_decel": "approach"}
+
+
+# ------------------------------------------------------------------ the planned legs
+
+@dataclass
+class Legs:
+    """The planned descent segments of ``n`` scenarios: per segment of :data:`ARRIVAL`
+    the arrays of :data:`LEG_KEYS` (NaN where the scenario's plan has no such segment
+    with extent); ``unmodelled`` flags a plan with other descent segments."""
+
+    n: int
+    values: dict[str, dict[str, FloatArray]] = field(default_factory=dict)
+    unmodelled: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    @classmethod
+    def empty(cls, n: int) -> Legs:
+        return cls(n, {label: {k: np.full(n, np.nan) for k in LEG_KEYS} for label in ARRIVAL},
+                   np.zeros(n, dtype=bool))
+
+    def present(self, label: str) -> BoolArray:
+        return np.isfinite(self.values[label]["t0"])
+
+    def take(self, rows: IntArray) -> Legs:
+        return Legs(rows.size, {label: {k: a[rows] for k, a in leg.items()}
+                                for label, leg in self.values.items()}, self.unmodelled[rows])
+
+    def record(self, sw: SweptSegment) -> None:
+        """Keep the start and end of a flown (forward) descent segment of ``sw.idx``."""
+        label = sw.segment.label
+        moved = sw.last > 0
+        if not np.any(moved):
+            return
+        ids = sw.idx[moved]
+        if label not in self.values:
+            self.unmodelled[ids] = True
+            return
+        leg = self.values[label]
+        r = np.flatnonzero(moved)
+        first = (np.cumsum(sw.last + 1) - (sw.last + 1))[r]
+        final = first + sw.last[r]
+        cas = sw.nodes.condition.cas
+        # a segment flown in pieces (a constrained path stops at waypoints) keeps the
+        # first piece's start and the last one's end
+        new = np.isnan(leg["t0"][ids])
+        for key, value in (("t0", sw.y.t[r, 0]), ("x0", sw.y.x[r, 0]), ("m0", sw.y.mass[r, 0]),
+                           ("h0", sw.y.h[r, 0]), ("cas0", cas[first]),
+                           ("mach0", sw.nodes.condition.mach[first]),
+                           ("gamma0", sw.trimmed.gamma[first])):
+            leg[key][ids[new]] = value[new]
+        for key, value in (("h1", sw.y.h[r, sw.last[r]]), ("cas1", cas[final]),
+                           ("t1", sw.y.t[r, sw.last[r]])):
+            leg[key][ids] = value
+
+
+def legs_from_history(history: pd.DataFrame) -> Legs:
+    """The planned descent segments of one flight's history (a :class:`FlightResult`'s)."""
+    legs = Legs.empty(1)
+    labels = history["segment"].to_numpy()
+    starts = [i for i in range(labels.size) if i == 0 or labels[i] != labels[i - 1]]
+    seen_cruise = False
+    for a, b in zip(starts, [*starts[1:], labels.size - 1], strict=True):
+        label = str(labels[a])
+        if label in ("cruise", "step_climb"):
+            seen_cruise = True
+            continue
+        if not seen_cruise or b <= a:
+            continue
+        if label not in legs.values:
+            legs.unmodelled[0] = True
+            continue
+        row0, row1 = history.iloc[a], history.iloc[b]
+        leg = legs.values[label]
+        for key, value in (("t0", row0["t_s"]), ("x0", row0["distance_km"] * 1000.0),
+                           ("m0", row0["mass_kg"]), ("h0", row0["altitude_ft"] * FT),
+                           ("cas0", row0["cas_kt"] * KT), ("mach0", row0["mach"]),
+                           ("h1", row1["altitude_ft"] * FT), ("cas1", row1["cas_kt"] * KT),
+                           ("t1", row1["t_s"]), ("gamma0", row0["gamma_deg"] * DEG)):
+            leg[key][0] = float(value)
+    return legs
+
+
+# ------------------------------------------------------------------ forward segments
+
+def _config(configs: Any, flap: FloatArray, gear: BoolArray) -> Configuration | None:
+    if configs is None:
+        return None
+    return Configuration(np.asarray(flap, dtype=float).copy(),
+                         np.asarray(gear, dtype=bool).copy(), np.zeros(np.size(flap)))
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Constant CAS for ``duration`` [s] on an air path: ``gamma`` [rad] where finite, else
+    the pressure-altitude rate ``vs`` [m/s] (0: level); thrust the unknown (speedbrakes at
+    idle where idle is too much). Variable s = time [s]."""
+
+    label: str
+    duration: FloatArray
+    cas: FloatArray
+    vs: FloatArray
+    gamma: FloatArray
+    flap_deg: FloatArray
+    gear_down: BoolArray
+    configs: Any = None
+    step: float = HOLD_STEP_S
+    ceiling: ClassVar[bool] = False
+    stop_reason: ClassVar[str] = ("holding the speed on the path needs more drag than full "
+                                  "speedbrakes give at idle")
+
+    def grid(self, t0: FloatArray, _unused: FloatArray) -> FloatArray:
+        return subdivide(np.stack((t0, t0 + np.maximum(self.duration, 0.0)), axis=1),
+                         self.step)
+
+    def law(self, rows: IntArray) -> SpeedLaw:  # pragma: no cover - law_at is used
+        raise NotImplementedError
+
+    def law_at(self, rows: IntArray, nodes: NodeConditions) -> SpeedLaw:
+        c = nodes.condition
+        ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
+        by_vs = np.arcsin(np.clip(self.vs[rows] / (c.tas * ratio), -1.0, 1.0))
+        gamma = np.where(np.isfinite(self.gamma[rows]), self.gamma[rows], by_vs)
+        return SpeedLaw(TrimKind.PATH, on_mach=False, gamma=gamma)
+
+    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
+                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
+        return TrimCondition.at_speed(y.h, isa, mass, cg, cas=self.cas[rows],
+                                      config=_config(self.configs, self.flap_deg[rows],
+                                                     self.gear_down[rows]))
+
+    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        one = np.ones_like(trimmed.gs)
+        return one, trimmed.gs, -trimmed.fuel_flow, trimmed.roc_p
+
+    def stops(self, trimmed: TrimmedNodes, rows: IntArray) -> BoolArray:
+        sb = trimmed.speedbrake_deg
+        limit = np.inf if self.configs is None else float(self.configs.speedbrake_max_deg)
+        if sb is None:
+            return np.zeros(rows.size, dtype=bool)
+        return ~(np.nan_to_num(sb) <= limit + 1e-9)
+
+
+@dataclass(frozen=True)
+class DecelForward:
+    """An idle deceleration flown forwards from its CAS down to ``target`` [m/s] holding
+    the pressure-altitude rate ``vs`` [m/s] (0: level), in one configuration. Variable
+    s = −CAS [m/s]; a node on every speed of ``marks`` [m/s] passed."""
+
+    label: str
+    target: FloatArray
+    vs: FloatArray
+    flap_deg: FloatArray
+    gear_down: BoolArray
+    step: float
+    configs: Any = None
+    marks: tuple[float, ...] = ()
+    ceiling: ClassVar[bool] = False
+    stop_reason: ClassVar[str] = "idle thrust does not decelerate (dV/dt not negative)"
+
+    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
+        end = np.maximum(-self.target, s0)
+        inner = [np.clip(np.full_like(s0, -v), s0, end) for v in sorted(self.marks,
+                                                                        reverse=True)]
+        return subdivide(np.stack((s0, *inner, end), axis=1), self.step)
+
+    def law(self, rows: IntArray) -> SpeedLaw:
+        return SpeedLaw(TrimKind.ACCEL_VS, vs=self.vs[rows], rating=IDLE)
+
+    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
+                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
+        return TrimCondition.at_speed(y.h, isa, mass, cg, cas=-s,
+                                      config=_config(self.configs, self.flap_deg[rows],
+                                                     self.gear_down[rows]))
+
+    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        dt, dx, dm, dh = Accel.rates(self, trimmed, nodes, rows)  # type: ignore[arg-type]
+        return -dt, -dx, -dm, -dh
+
+    def stops(self, trimmed: TrimmedNodes, rows: IntArray) -> BoolArray:
+        return ~(trimmed.dvdt < 0.0)
+
+
+@dataclass(frozen=True)
+class DescentForward(IdleDescent):
+    """An idle descent at constant CAS or Mach flown forwards down to ``end`` [m].
+    Variable s = −h_p [m]; the rates are the backward descent's, negated, and a step's
+    time is the climb rule's for a rate linear in the variable."""
+
+    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
+        end = np.maximum(-self.end, s0)
+        inner = [np.clip(np.full_like(s0, -b), s0, end) for b in sorted(self.breaks,
+                                                                        reverse=True)]
+        return subdivide(np.stack((s0, *inner, end), axis=1), self.step)
+
+    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
+                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
+        return IdleDescent.condition(self, rows, -s, y, isa, mass, cg)
+
+    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        dt, dx, dm, dh = IdleDescent.rates(self, trimmed, nodes, rows)
+        return -dt, -dx, -dm, -dh
+
+
+@dataclass(frozen=True)
+class PathForward:
+    """The final approach flown forwards: constant CAS on the air path ``gamma`` [rad]
+    down to ``end`` [m], thrust the unknown (speedbrakes at idle where idle is too much),
+    in one configuration. Variable s = −h_p [m]."""
+
+    label: str
+    cas: FloatArray
+    gamma: FloatArray
+    end: FloatArray
+    flap_deg: FloatArray
+    gear_down: BoolArray
+    step: float
+    configs: Any = None
+    ceiling: ClassVar[bool] = False
+    stop_reason: ClassVar[str] = ("the path needs more drag than full speedbrakes give at "
+                                  "idle (deflection beyond the table's maximum)")
+
+    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
+        return subdivide(np.stack((s0, np.maximum(-self.end, s0)), axis=1), self.step)
+
+    def law(self, rows: IntArray) -> SpeedLaw:
+        return SpeedLaw(TrimKind.PATH, on_mach=False, gamma=self.gamma[rows])
+
+    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
+                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
+        return TrimCondition.at_speed(-s, isa, mass, cg, cas=self.cas[rows],
+                                      config=_config(self.configs, self.flap_deg[rows],
+                                                     self.gear_down[rows]))
+
+    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            per = 1.0 / trimmed.roc_p
+        return -per, -trimmed.gs * per, trimmed.fuel_flow * per, -np.ones_like(per)
+
+    stops = Hold.stops
+
+
+# ------------------------------------------------------------------ the forward flight
+
+def _schedule(configs: Any, cas: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """The planned flaps [deg] and gear at a CAS [m/s] (clean without configuration data)."""
+    if configs is None:
+        return np.zeros(np.size(cas)), np.zeros(np.size(cas), dtype=bool)
+    kt = np.asarray(cas, dtype=float) / KT
+    return (np.asarray(configs.schedule_flap_deg(kt), dtype=float).reshape(np.shape(cas)),
+            np.asarray(configs.gear_scheduled(kt), dtype=bool).reshape(np.shape(cas)))
+
+
+def schedule_speeds(configs: Any) -> FloatArray:
+    """The CAS [m/s] at which the planned approach changes configuration, decreasing."""
+    if configs is None:
+        return np.zeros(0)
+    kt = {*np.asarray(configs.flap_schedule_kt[1:], dtype=float),
+          float(configs.gear_schedule_kt)}
+    return np.array(sorted(kt, reverse=True)) * KT
+
+
+class Flight:
+    """The forward flight of ``m`` rows (scenarios ``idx``) from their planned first
+    deceleration, each change ``tau`` [s] late (see the module docstring)."""
+
+    def __init__(self, model: Any, scenarios: Scenarios, idx: IntArray, legs: Legs,
+                 tau: FloatArray, steps: Any, configs: Any) -> None:
+        self.model, self.scenarios, self.idx, self.legs = model, scenarios, idx, legs
+        self.tau, self.steps, self.configs = tau, steps, configs
+        m = idx.size
+        self.reason = np.full(m, "", dtype=object)
+        self.first = np.full(m, len(ARRIVAL), np.intp)  # each row's first delayed segment
+        for label in reversed(DECELS):
+            self.first[legs.present(label)] = ARRIVAL.index(label)
+        none = self.first == len(ARRIVAL)
+        self.reason[none] = "the planned arrival has no deceleration to delay"
+        self.reason[legs.unmodelled & (self.reason == "")] = (
+            "a delayed arrival on a VNAV-constrained path (level-offs, geometric segments, "
+            "speed-limit decelerations) is not modelled")
+        start = np.full(m, np.nan)
+        self.t, self.x, self.mass, self.h, self.cas = (start.copy() for _ in range(5))
+        for label in DECELS:
+            leg = legs.values[label]
+            here = self.first == ARRIVAL.index(label)
+            for name, key in (("t", "t0"), ("x", "x0"), ("mass", "m0"), ("h", "h0"),
+                              ("cas", "cas0")):
+                getattr(self, name)[here] = leg[key][here]
+        self.flap, self.gear = _schedule(configs, np.nan_to_num(self.cas))
+        self.pieces: list[tuple[IntArray, SweptSegment]] = []
+        self.decel_end_x = {label: np.full(m, np.nan) for label in DECELS}
+
+    # ------------------------------------------------------------ sweeps
+    def rows(self, label: str) -> IntArray:
+        """The running rows that fly ``label`` (their plan has it, from their first delay)."""
+        k = ARRIVAL.index(label)
+        return np.flatnonzero((self.first <= k) & self.legs.present(label)
+                              & (self.reason == ""))
+
+    def swept(self, segment: Any, rows: IntArray, s0: FloatArray) -> SweptSegment:
+        start = NodeStates(t=self.t[rows], x=self.x[rows], mass=self.mass[rows],
+                           h=self.h[rows])
+        sw = sweep(segment, self.model, self.scenarios, self.idx[rows], start, s0,
+                   integrator=self.steps.integrator)
+        if isinstance(segment, DescentForward):  # its variable is −h_p
+            sw = _with_h(sw, -sw.s)
+        return sw
+
+    def commit(self, sw: SweptSegment, rows: IntArray) -> None:
+        """Move ``rows`` to the end of their swept segment ``sw``."""
+        bad = sw.stopped != ""
+        self.reason[rows[bad]] = sw.reason[bad]
+        e = sw.end()
+        self.t[rows], self.x[rows], self.mass[rows], self.h[rows] = e.t, e.x, e.mass, e.h
+        r = np.arange(rows.size)
+        final = np.searchsorted(sw.rows, r, side="right") - 1
+        self.cas[rows] = np.where(sw.last > 0, sw.nodes.condition.cas[final], self.cas[rows])
+        self.pieces.append((rows, sw))
+
+    def fly(self, segment_for: Any, rows: IntArray, s0_of: Any) -> SweptSegment | None:
+        """Sweep ``segment_for(rows)`` for those of ``rows`` it moves, and commit it."""
+        rows = rows[self.reason[rows] == ""]
+        if rows.size == 0:
+            return None
+        seg = segment_for(rows)
+        s0 = s0_of(rows)
+        grid = seg.grid(s0, self.x[rows])
+        moves = grid[:, -1] > grid[:, 0]
+        if not np.any(moves):
+            return None
+        if not np.all(moves):
+            rows = rows[moves]
+            seg = segment_for(rows)
+            s0 = s0_of(rows)
+        sw = self.swept(seg, rows, s0)
+        self.commit(sw, rows)
+        return sw
+
+    def hold(self, rows: IntArray, duration: FloatArray, vs: FloatArray,
+             gamma: FloatArray | None = None) -> None:
+        """Hold each row's CAS and configuration for ``duration`` [s] (per row of ``rows``)."""
+        d = np.zeros(self.idx.size)
+        d[rows] = duration
+        v = np.zeros(self.idx.size)
+        v[rows] = vs
+        g = np.full(self.idx.size, np.nan)
+        if gamma is not None:
+            g[rows] = gamma
+        self.fly(lambda r: Hold(label="delay_hold", duration=d[r], cas=self.cas[r], vs=v[r],
+                                gamma=g[r], flap_deg=self.flap[r], gear_down=self.gear[r],
+                                configs=self.configs), rows, lambda r: self.t[r])
+
+    def decel(self, label: str, rows: IntArray, target: FloatArray, vs: FloatArray,
+              step: float, marks: tuple[float, ...] = ()) -> SweptSegment | None:
+        """Decelerate ``rows`` at idle to ``target`` [m/s] (per row of ``rows``)."""
+        tg = np.full(self.idx.size, np.nan)
+        tg[rows] = target
+        v = np.zeros(self.idx.size)
+        v[rows] = vs
+        return self.fly(lambda r: DecelForward(
+            label=label, target=tg[r], vs=v[r], flap_deg=self.flap[r], gear_down=self.gear[r],
+            step=step, configs=self.configs, marks=marks), rows, lambda r: -self.cas[r])
+
+    # ------------------------------------------------------------ phases
+    def deceleration(self, label: str) -> None:
+        """A planned deceleration (level or at its vertical speed), its start delayed."""
+        rows = self.rows(label)
+        leg = self.legs.values[label]
+        span = leg["t1"][rows] - leg["t0"][rows]
+        vs = np.where(span > 0.0, (leg["h1"][rows] - leg["h0"][rows]) / span, 0.0)
+        self.hold(rows, self.tau[rows], vs)
+        step = self.steps.accel if not np.any(vs) else 0.5 * self.steps.accel
+        self.decel(label, rows, leg["cas1"][rows], vs, step)
+        self.decel_end_x[label][rows] = self.x[rows]
+
+    def descent(self, label: str) -> None:
+        """A planned idle descent at its CAS (or Mach) down to its planned end altitude."""
+        rows = self.rows(label)
+        leg = self.legs.values[label]
+        on_mach = label == "descent_mach"
+        speed = leg["mach0" if on_mach else "cas0"]
+        st = self.steps
+        self.fly(lambda r: DescentForward(label=label, on_mach=on_mach, speed=speed[r],
+            end=leg["h1"][r], step=st.climb, residual_roc=0.0, breaks=st.altitude_nodes),
+                 rows, lambda r: -self.h[r])
+
+    def approach(self) -> tuple[IntArray, FloatArray, FloatArray, npt.NDArray[np.object_]]:
+        """The approach deceleration, its start and each configuration change delayed.
+
+        Returns the rows, and per row the due times [s] and configurations (flaps [deg],
+        gear) of the changes still to be made on the final, in order (NaN: none)."""
+        rows = self.rows("approach_decel")
+        leg = self.legs.values["approach_decel"]
+        v_app = np.full(self.idx.size, np.nan)
+        v_app[rows] = leg["cas1"][rows]
+        speeds = schedule_speeds(self.configs)
+        marks = tuple(float(v) for v in speeds)
+        step = _approach_step(self.steps)
+        self.flap[rows], self.gear[rows] = _schedule(self.configs, self.cas[rows])
+        self.hold(rows, self.tau[rows], np.zeros(rows.size))
+        m = self.idx.size
+        cue = np.full((m, speeds.size), np.nan)
+        done = np.zeros((m, speeds.size), dtype=bool)
+        over = np.zeros(m, dtype=bool)
+        mark_start = len(self.pieces)
+        for k, v in enumerate(speeds):
+            live = rows[(v > v_app[rows] + 1e-9) & ~over[rows] & (self.reason[rows] == "")]
+            # to the cue (the schedule speed), in the configuration made so far
+            ahead = live[self.cas[live] > v]
+            self.decel("approach_decel", ahead, np.full(ahead.size, v), np.zeros(ahead.size),
+                       step, marks)
+            self._cues(cue, speeds, mark_start)
+            # the change is made tau after the cue: the deceleration goes on until then
+            self.decel_until(live, cue[live, k] + self.tau[live], v_app, over, step, marks)
+            self._cues(cue, speeds, mark_start)
+            made = live[~over[live] & (self.reason[live] == "")]
+            self.flap[made], self.gear[made] = _schedule(self.configs,
+                                                         np.full(made.size, v - 1e-6))
+            done[made, k] = True
+        rest = rows[~over[rows]]
+        self.decel("approach_decel", rest, v_app[rest], np.zeros(rest.size), step, marks)
+        self._cues(cue, speeds, mark_start)
+        self.decel_end_x["approach_decel"][rows] = self.x[rows]
+        # the changes still due, and the landing configuration of the final
+        due = np.where(~done & np.isfinite(cue), cue + self.tau[:, None], np.nan)
+        configs = np.empty((m, speeds.size + 1), dtype=object)
+        for k, v in enumerate(speeds):
+            flap, gear = _schedule(self.configs, np.array([v - 1e-6]))
+            configs[:, k] = [(float(flap[0]), bool(gear[0]))] * m
+        landing = (float(self.configs.landing_flap_deg), True)
+        configs[:, -1] = [landing] * m
+        # the plan's final is flown in the landing configuration: a change at its start
+        # when the schedule has not reached it at the approach speed
+        final_due = np.full(m, np.nan)
+        flap_app, gear_app = _schedule(self.configs, v_app[rows])
+        differs = (flap_app != landing[0]) | (gear_app != landing[1])
+        final_due[rows[differs]] = self.t[rows[differs]] + self.tau[rows[differs]]
+        due = np.concatenate((due, final_due[:, None]), axis=1)
+        return rows, due, np.zeros(0), configs
+
+    def _cues(self, cue: FloatArray, speeds: FloatArray, since: int) -> None:
+        """Fill the times at which the pieces flown since ``since`` pass each schedule speed
+        (each piece has a node on every schedule speed it passes)."""
+        for rows, sw in self.pieces[since:]:
+            if not isinstance(sw.segment, DecelForward):
+                continue
+            k_max = sw.s.shape[1]
+            valid = np.arange(k_max)[None, :] <= sw.last[:, None]
+            for k, v in enumerate(speeds):
+                on = valid & (sw.s == -v)
+                has = on.any(axis=1) & np.isnan(cue[rows, k])
+                if np.any(has):
+                    col = np.argmax(on, axis=1)
+                    cue[rows[has], k] = sw.y.t[np.flatnonzero(has), col[has]]
+
+    def decel_until(self, rows: IntArray, due: FloatArray, floor: FloatArray,
+                    over: BoolArray, step: float, marks: tuple[float, ...]) -> None:
+        """Decelerate ``rows`` until the times ``due`` [s] (per row of ``rows``), or to the
+        speed ``floor`` [m/s] (per flight row) first, which sets ``over``."""
+        go = (due - self.t[rows] > TIME_TOLERANCE_S) & (self.reason[rows] == "")
+        rows, due = rows[go], due[go]
+        rows, due = rows[self.cas[rows] > floor[rows]], due[self.cas[rows] > floor[rows]]
+        if rows.size == 0:
+            return
+
+        def sweep_to(r: IntArray, target: FloatArray) -> SweptSegment:
+            seg = DecelForward(label="approach_decel", target=target, vs=np.zeros(r.size),
+                               flap_deg=self.flap[r], gear_down=self.gear[r], step=step,
+                               configs=self.configs, marks=marks)
+            return self.swept(seg, r, -self.cas[r])
+
+        full = sweep_to(rows, floor[rows])
+        t_end = full.end().t
+        reach = t_end <= due + TIME_TOLERANCE_S
+        if np.any(reach):
+            self._commit_rows(full, rows, np.flatnonzero(reach))
+            over[rows[reach]] = True
+        keep = np.flatnonzero(~reach)
+        if keep.size == 0:
+            return
+        r, d = rows[keep], due[keep]
+        # the CAS where the full deceleration passes the due time, linear in time
+        part = subset(full, keep)
+        t, s = part.y.t, part.s
+        k = np.clip((t <= d[:, None]).sum(axis=1) - 1, 0, np.maximum(part.last - 1, 0))
+        i = np.arange(r.size)
+        k1 = np.minimum(k + 1, part.last)
+        w = np.where(t[i, k1] > t[i, k], (d - t[i, k]) / np.where(t[i, k1] > t[i, k],
+                                                                 t[i, k1] - t[i, k], 1.0), 0.0)
+        target = -(s[i, k] + w * (s[i, k1] - s[i, k]))
+        best = None
+        for _ in range(SECANT_STEPS):
+            best = sweep_to(r, target)
+            e = best.end()
+            miss = e.t - d
+            if np.all(np.abs(miss) <= TIME_TOLERANCE_S):
+                break
+            last = best.last
+            prev = np.maximum(last - 1, 0)
+            ds_dt = np.where(best.y.t[i, last] > best.y.t[i, prev],
+                             (best.s[i, last] - best.s[i, prev])
+                             / np.where(best.y.t[i, last] > best.y.t[i, prev],
+                                        best.y.t[i, last] - best.y.t[i, prev], 1.0), 0.0)
+            target = np.clip(target + miss * ds_dt, floor[r], self.cas[r])
+        assert best is not None
+        self.commit(best, r)
+
+    def _commit_rows(self, sw: SweptSegment, rows: IntArray, keep: IntArray) -> None:
+        self.commit(subset(sw, keep), rows[keep])
+
+    def final(self, due: FloatArray, configs: npt.NDArray[np.object_]) -> None:
+        """The final approach: the changes still ``due`` [s] made on the path in order,
+        then the path to the threshold's elevation."""
+        rows = self.rows("final")
+        leg = self.legs.values["final"]
+        gamma = leg["gamma0"]
+        for j in range(due.shape[1]):
+            r = rows[np.isfinite(due[rows, j]) & (self.reason[rows] == "")]
+            if r.size == 0:
+                continue
+            self.hold(r, np.maximum(due[r, j] - self.t[r], 0.0), np.zeros(r.size), gamma[r])
+            low = r[self.h[r] < leg["h1"][r] - 1e-6]
+            self.reason[low] = [f"the configuration change due {tau:.6g} s after its cue "
+                                "comes after the threshold" for tau in self.tau[low]]
+            flap_gear = configs[r, j]
+            self.flap[r] = [fg[0] for fg in flap_gear]
+            self.gear[r] = [fg[1] for fg in flap_gear]
+        st = self.steps
+        self.fly(lambda r: PathForward(label="final", cas=leg["cas0"][r], gamma=gamma[r],
+                                       end=leg["h1"][r], flap_deg=self.flap[r],
+                                       gear_down=self.gear[r], step=st.climb,
+                                       configs=self.configs), rows, lambda r: -self.h[r])
+
+    def run(self) -> None:
+        """Fly every segment of :data:`ARRIVAL` in order."""
+        due = configs = None
+        for label in ARRIVAL:
+            if label in ("decel_tod", "decel_10k"):
+                self.deceleration(label)
+            elif label == "approach_decel":
+                if self.configs is not None:
+                    _, due, _, configs = self.approach()
+            elif label == "final":
+                if due is not None and configs is not None:
+                    self.final(due, configs)
+            else:
+                self.descent(label)
+
+
+def _with_h(sw: SweptSegment, h: FloatArray) -> SweptSegment:
+    """A swept segment with its node altitudes ``h`` [m] (m, K)."""
+    return replace(sw, y=NodeStates(t=sw.y.t, x=sw.y.x, mass=sw.y.mass, h=h))
+
+
+def _approach_step(steps: Any) -> float:
+    return APPROACH_STEP_FACTOR * steps.accel
+
+
+# ------------------------------------------------------------------ the figures
+
+def _at(pieces: list[tuple[IntArray, SweptSegment]], m: int, xq: FloatArray
+        ) -> FloatArray:
+    """The CAS [m/s] of flight rows ``0..m-1`` at the ground distances ``xq`` [m] (one per
+    row), linear in distance between nodes, from the first piece that spans it (NaN where
+    none does)."""
+    out = np.full(m, np.nan)
+    for rows, sw in pieces:
+        mine = rows < m
+        if not np.any(mine):
+            continue
+        k = sw.s.shape[1]
+        cas = np.full(sw.s.shape, np.nan)
+        cas[sw.rows, sw.cols] = sw.nodes.condition.cas
+        col = np.arange(k)[None, :]
+        r = np.arange(rows.size)
+        cas = np.where(col <= sw.last[:, None], cas, cas[r, sw.last][:, None])
+        x = sw.y.x
+        d = xq[np.minimum(rows, m - 1)]
+        inside = mine & (x[:, 0] - 1e-6 <= d) & (d <= x[r, sw.last] + 1e-6) & np.isnan(
+            out[np.minimum(rows, m - 1)])
+        if not np.any(inside):
+            continue
+        lo = np.clip((x <= d[:, None]).sum(axis=1) - 1, 0, np.maximum(sw.last - 1, 0))
+        hi = np.minimum(lo + 1, sw.last)
+        span = x[r, hi] - x[r, lo]
+        w = np.clip(np.where(span > 0, (d - x[r, lo]) / np.where(span > 0, span, 1.0), 0.0),
+                    0.0, 1.0)
+        out[rows[inside]] = ((1 - w) * cas[r, lo] + w * cas[r, hi])[inside]
+    return out
+
+
+def _constraints(pieces: list[tuple[IntArray, SweptSegment]], m: int,
+                 constraints: tuple[tuple[str, ...], Any, FloatArray]
+                 ) -> npt.NDArray[np.object_]:
+    """Per flight row ``0..m-1``, the first VNAV constraint its flown pieces miss ('')."""
+    from perfbox.flight.tod import _at_marks
+
+    idents, c, marks = constraints
+    h = np.full((m, marks.size), np.nan)
+    v = np.full((m, marks.size), np.nan)
+    for rows, sw in pieces:
+        mine = np.flatnonzero(rows < m)
+        if mine.size == 0:
+            continue
+        hh, vv = _at_marks(sw, marks)
+        r = rows[mine]
+        h[r] = np.where(np.isnan(h[r]), hh[mine], h[r])
+        v[r] = np.where(np.isnan(v[r]), vv[mine], v[r])
+    return vnav.violations(idents, c, h / FT, v / KT)
+
+
+def delay_figures(model: Any, scenarios: Scenarios, idx: IntArray, legs: Legs,
+                  tau: FloatArray, steps: Any, configs: Any,
+                  constraints: tuple[tuple[str, ...], Any, FloatArray] | None = None
+                  ) -> tuple[dict[str, Any], Flight]:
+    """The :data:`DELAY_COLUMNS` of scenarios ``idx`` (their planned ``legs``) for the
+    delays ``tau`` [s]: the delayed forward flight less the same flight undelayed.
+
+    Returns the columns (arrays of ``idx.size``) and the flight (rows ``0..m-1``
+    delayed, ``m..2m-1`` undelayed)."""
+    m = idx.size
+    both = np.concatenate((np.arange(m), np.arange(m)))
+    flight = Flight(model, scenarios, idx[both], legs.take(both),
+                    np.concatenate((tau, np.zeros(m))), steps, configs)
+    flight.run()
+    a, b = np.arange(m), np.arange(m, 2 * m)
+    out: dict[str, Any] = {
+        "delay_time_s": flight.t[a] - flight.t[b],
+        "delay_distance_km": (flight.x[a] - flight.x[b]) / 1000.0,
+        "delay_fuel_kg": flight.mass[b] - flight.mass[a],
+    }
+    for label in DECELS:
+        end = flight.decel_end_x[label]
+        short = _SHORT[label]
+        out[f"delay_overshoot_{short}_nm"] = (end[a] - end[b]) / NMI
+        target = legs.values[label]["cas1"]
+        out[f"delay_excess_{short}_kt"] = (_at(flight.pieces, m, end[b]) - target) / KT
+    reason = np.where(flight.reason[a] != "", flight.reason[a], flight.reason[b])
+    failed = reason != ""
+    for name in list(out):
+        out[name] = np.where(failed, np.nan, out[name])
+    status = np.where(failed, "failed", "ok").astype(object)
+    error = reason.astype(object)
+    if constraints is not None:
+        missed = _constraints(flight.pieces, m, constraints)
+        bad = ~failed & (missed != "")
+        status[bad] = "constraint"
+        error[bad] = missed[bad]
+    out["delay_status"] = status
+    out["delay_error"] = error
+    return out, flight
+
+
+def check_delay(tau: Any, name: str = "pilot_delay_s") -> float:
+    """A response delay [s] as a float, or a named error.
+
+    Raises
+    ------
+    EnvelopeError
+        If it is not a real number in [0, :data:`MAX_DELAY_S`] s.
+    """
+    try:
+        value = float(tau)
+    except (TypeError, ValueError):
+        raise EnvelopeError(f"{name} must be a real number of seconds, got {tau!r}") from None
+    if isinstance(tau, bool) or not 0.0 <= value <= MAX_DELAY_S:
+        raise EnvelopeError(f"{name} = {value:.6g} s is outside [0, {MAX_DELAY_S:g}] s")
+    return value
+
+
+HISTORY_COLUMNS = ("t_s", "distance_km", "altitude_ft", "cas_kt", "mass_kg", "thrust_N",
+                   "flap_deg", "gear_down", "segment")
+"""Columns of a delayed arrival's history."""
+
+
+def _history(flight: Flight, row: int) -> pd.DataFrame:
+    """The nodes one flight row flew, piece by piece (a hold is ``delay_hold``)."""
+    parts = []
+    for rows, sw in flight.pieces:
+        hit = np.flatnonzero(rows == row)
+        if hit.size == 0:
+            continue
+        i = int(hit[0])
+        flat = np.flatnonzero(sw.rows == i)
+        cols = sw.cols[flat]
+        config = getattr(sw.nodes.condition, "config", None)
+        flap = np.zeros(flat.size) if config is None else config.broadcast(
+            sw.rows.size).flap_deg[flat]
+        gear = np.zeros(flat.size, bool) if config is None else config.broadcast(
+            sw.rows.size).gear_down[flat]
+        parts.append(pd.DataFrame({
+            "t_s": sw.y.t[i, cols], "distance_km": sw.y.x[i, cols] / 1000.0,
+            "altitude_ft": sw.y.h[i, cols] / FT, "cas_kt": sw.nodes.condition.cas[flat] / KT,
+            "mass_kg": sw.y.mass[i, cols], "thrust_N": sw.trimmed.thrust[flat],
+            "flap_deg": flap, "gear_down": gear.astype(bool), "segment": sw.segment.label}))
+    if not parts:
+        return pd.DataFrame(columns=list(HISTORY_COLUMNS))
+    return pd.concat(parts, ignore_index=True)[list(HISTORY_COLUMNS)]
+
+
+@dataclass
+class DelayedArrival:
+    """A planned arrival flown with a pilot response delay (:func:`fly_delayed_arrival`).
+
+    Attributes
+    ----------
+    summary : Series
+        :data:`DELAY_COLUMNS` (the changes the delay makes).
+    history : DataFrame
+        The delayed flight from the first deceleration (:data:`HISTORY_COLUMNS`).
+    reference : DataFrame
+        The same forward flight without a delay (what ``summary`` is measured against).
+    """
+
+    summary: pd.Series
+    history: pd.DataFrame
+    reference: pd.DataFrame
+
+
+def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
+                        wind: Any = None, isa_dev_K: float = 0.0, cg_pct_mac: float = 25.0,
+                        route: Any = None, integrator: str = "trapezoidal",
+                        climb_step_ft: float = 1000.0, accel_step_s: float = 2.0
+                        ) -> DelayedArrival:
+    """Fly a planned arrival with every speed and configuration change ``pilot_delay_s`` late.
+
+    Parameters
+    ----------
+    aircraft : Aircraft or str
+        The aircraft the plan was made for.
+    planned : FlightResult
+        A flight that descends to its destination (its history).
+    pilot_delay_s : float
+        The response delay τ [s], in [0, :data:`MAX_DELAY_S`].
+    wind : Wind, optional
+        The plan's linear wind (:class:`perfbox.flight.wind.Wind`); calm by default.
+    isa_dev_K, cg_pct_mac : float
+        ΔISA [K] and CG [% MAC], as in the plan.
+    route : Route, optional
+        The plan's route: its VNAV constraints are checked on the delayed flight.
+    integrator, climb_step_ft, accel_step_s
+        As :func:`perfbox.fly` (the plan's).
+
+    Returns
+    -------
+    DelayedArrival
+        The figures (``summary``), the delayed and the undelayed forward flights.
+
+    Raises
+    ------
+    EnvelopeError
+        For a delay outside its range, a plan that does not descend or a wind that is
+        not linear.
+    """
+    from perfbox.flight.prepare import flight_model, step_options
+    from perfbox.flight.wind import Wind
+    from perfbox.trim import twist as strat
+
+    tau = check_delay(pilot_delay_s)
+    model = flight_model(aircraft)
+    wind = Wind() if wind is None else wind
+    if not isinstance(wind, Wind):
+        raise EnvelopeError("fly_delayed_arrival needs a linear Wind (tail, gradient, cross)")
+    history = getattr(planned, "history", None)
+    if history is None or "segment" not in history:
+        raise EnvelopeError("planned must be a FlightResult with its history")
+    if not str(getattr(planned, "summary", {}).get("status", "ok")) == "ok":
+        raise EnvelopeError("the planned flight did not end ok: there is no arrival to fly")
+    legs = legs_from_history(history)
+    if not any(legs.present(label)[0] for label in DECELS):
+        raise EnvelopeError("the planned flight has no descent deceleration to delay")
+    steps = replace(step_options(integrator, climb_step_ft, accel_step_s, 25.0, 300.0),
+                    altitude_nodes=model.nodes.altitude_nodes)
+    scen = Scenarios(isa_dev=np.array([float(isa_dev_K)]), cg_pct_mac=np.array([cg_pct_mac]),
+                     wind_tail_kt=np.array([wind.tail_kt]),
+                     wind_gradient_kt_per_ft=np.array([wind.gradient_kt_per_ft]),
+                     wind_cross_kt=np.array([wind.cross_kt]),
+                     strategy=np.array([strat.FIXED_CODE]), cost_index_kg_min=np.zeros(1))
+    constraints = None
+    c = None if route is None else route.constraints
+    if c is not None and c.any:
+        constraints = (route.idents, c, route.distances_km * 1000.0)
+    configs = getattr(model.aircraft, "configurations", None)
+    out, flight = delay_figures(model.nodes, scen, np.zeros(1, np.intp), legs,
+                                np.array([tau]), steps, configs, constraints)
+    summary = pd.Series({name: out[name][0] for name in DELAY_COLUMNS})
+    return DelayedArrival(summary=summary, history=_history(flight, 0),
+                          reference=_history(flight, 1))
+
+
+def batch_columns(seq: Any, tau: FloatArray) -> dict[str, Any]:
+    """The :data:`DELAY_COLUMNS` of every scenario of a flown batch (NaN and '' where the
+    scenario did not end ok at its destination)."""
+    from perfbox.flight.approach import configurations
+    from perfbox.flight.tod import descent_scenarios
+
+    f, rec = seq.flights, seq.descent
+    n = f.t.size
+    out: dict[str, Any] = {name: np.full(n, np.nan) for name in DELAY_COLUMNS}
+    out["delay_status"] = np.full(n, "", dtype=object)
+    out["delay_error"] = np.full(n, "", dtype=object)
+    ok = (f.status == "ok") & np.isfinite(rec.tod["t"]) & np.isfinite(tau)
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return out
+    cols, _ = delay_figures(seq.model, descent_scenarios(seq.scenarios), idx,
+                            rec.legs.take(idx), tau[idx], seq.steps, configurations(seq),
+                            rec.constraints)
+    for name in DELAY_COLUMNS:
+        out[name][idx] = cols[name]
+    return out
