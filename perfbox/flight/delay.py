@@ -603,12 +603,18 @@ class Flight:
         gamma = leg["gamma0"]
         for j in range(due.shape[1]):
             r = rows[np.isfinite(due[rows, j]) & (self.reason[rows] == "")]
+            # the time left to the threshold: the plan's final's, for the height left (the
+            # same path at the same speed, whatever the configuration)
+            left = ((self.h[r] - leg["h1"][r]) / (leg["h0"][r] - leg["h1"][r])
+                    * (leg["t1"][r] - leg["t0"][r]))
+            late = due[r, j] - self.t[r] > left
+            self.reason[r[late]] = [
+                f"final: the configuration change due {tau:.6g} s after its cue comes after "
+                "the threshold" for tau in self.tau[r[late]]]
+            r = r[~late]
             if r.size == 0:
                 continue
             self.hold(r, np.maximum(due[r, j] - self.t[r], 0.0), np.zeros(r.size), gamma[r])
-            low = r[self.h[r] < leg["h1"][r] - 1e-6]
-            self.reason[low] = [f"the configuration change due {tau:.6g} s after its cue "
-                                "comes after the threshold" for tau in self.tau[low]]
             flap_gear = configs[r, j]
             self.flap[r] = [fg[0] for fg in flap_gear]
             self.gear[r] = [fg[1] for fg in flap_gear]
