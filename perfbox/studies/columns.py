@@ -29,6 +29,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from perfbox.studies.outputs import (
+    DELAY_OUTPUTS,
     DESCENT_OUTPUTS,
     EMISSION_OUTPUTS,
     FLIGHT_OUTPUTS,
@@ -247,7 +248,7 @@ class Collector:
     def _derived(self) -> set[str]:
         """Output columns (not inputs): the flight outputs and the compared quantities."""
         names = (set(FLIGHT_OUTPUTS) | set(EMISSION_OUTPUTS) | set(DESCENT_OUTPUTS)
-                 | set(TWIST_OUTPUTS)) | {
+                 | set(TWIST_OUTPUTS) | set(DELAY_OUTPUTS)) | {
             "cruise_fuel_kg_per_km", "cost_kg"}
         for column in EMISSION_OUTPUTS:
             species = column.removesuffix("_kg")

@@ -24,6 +24,7 @@ import pandas as pd
 
 from perfbox import files
 from perfbox.errors import StudyError
+from perfbox.flight.delay import DELAY_COLUMNS
 from perfbox.studies import report
 from perfbox.studies.sampling import (
     Study,
@@ -47,7 +48,10 @@ EMISSION_OUTPUTS = ("co2_kg", "h2o_kg", "so2_kg", "nox_kg", "co_kg", "hc_kg")
 :data:`DESCENT_OUTPUTS`) when the flight function gives them."""
 TWIST_OUTPUTS = ("twist_limited_time_s",)
 """The time on a twist actuator limit, stored when the scenarios have one."""
-OPTIONAL_OUTPUTS = (*DESCENT_OUTPUTS, *EMISSION_OUTPUTS, *TWIST_OUTPUTS)
+DELAY_OUTPUTS = DELAY_COLUMNS
+"""The changes a pilot response delay on arrival makes (:mod:`perfbox.flight.delay`),
+stored when the scenarios give ``pilot_delay_s`` and descend."""
+OPTIONAL_OUTPUTS = (*DESCENT_OUTPUTS, *EMISSION_OUTPUTS, *TWIST_OUTPUTS, *DELAY_OUTPUTS)
 
 
 def kept_outputs(columns: Iterable[str]) -> list[str]:
@@ -55,7 +59,7 @@ def kept_outputs(columns: Iterable[str]) -> list[str]:
     stored order: :data:`FLIGHT_OUTPUTS`, then those of :data:`OPTIONAL_OUTPUTS` present."""
     present = set(columns)
     return [*FLIGHT_OUTPUTS, *(c for c in OPTIONAL_OUTPUTS if c in present)]
-TEXT_COLUMNS = ("strategy", "status", "error")
+TEXT_COLUMNS = ("strategy", "status", "error", "delay_status", "delay_error")
 MANIFEST = "study.json"
 CHUNK_DIR = "chunks"
 HISTORIES = "histories.csv"

@@ -92,6 +92,7 @@ _SANITY = {
     "twist_rate_deg_per_s": Bound(0.0, math.inf, "deg/s", low_open=True),
     "twist_min_deg": Bound(-math.inf, math.inf, "deg"),
     "twist_max_deg": Bound(-math.inf, math.inf, "deg"),
+    "pilot_delay_s": Bound(0.0, flight_inputs.MAX_DELAY_S, "s"),
     "destination_elevation_ft": Bound(-2000.0, 20000.0, "ft"),
     "descent_decel_vs_fpm": Bound(-6000.0, 0.0, "ft/min"),
     "approach_alt_agl_ft": Bound(0.0, 10000.0, "ft"),
