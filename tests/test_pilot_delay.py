@@ -18,7 +18,8 @@ import pytest
 import perfbox
 from perfbox import atmosphere as atm
 from perfbox.errors import EnvelopeError
-from perfbox.flight.delay import DELAY_COLUMNS, Legs, delay_figures, fly_delayed_arrival
+from perfbox.flight.delay import DELAY_COLUMNS, delay_figures, fly_delayed_arrival
+from perfbox.flight.legs import Legs
 from perfbox.flight.prepare import flight_model, step_options
 from perfbox.flight.profile import FlightProfile, FlightResult
 from perfbox.flight.state import Scenarios

@@ -39,43 +39,35 @@ geometric segments, speed-limit decelerations) is not flown delayed: its
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-from typing import Any, ClassVar
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from perfbox import atmosphere as atm
-from perfbox.aircraft.configuration import Configuration
 from perfbox.errors import EnvelopeError
 from perfbox.flight import vnav
 from perfbox.flight.approach import APPROACH_STEP_FACTOR
-from perfbox.flight.descent import IDLE, IdleDescent, subset
+from perfbox.flight.descent import subset
+from perfbox.flight.forward import DecelForward, DescentForward, Hold, PathForward
 from perfbox.flight.inputs import MAX_DELAY_S
-from perfbox.flight.segments import Accel, NodeStates, subdivide
-from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
+from perfbox.flight.legs import ARRIVAL, Legs, legs_from_history
+from perfbox.flight.segments import NodeStates
+from perfbox.flight.state import Scenarios
 from perfbox.flight.sweep import SweptSegment, sweep
-from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind
-from perfbox.units import DEG, FT, KT, NMI
+from perfbox.units import FT, KT, NMI
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
-HOLD_STEP_S = 10.0
-"""Largest time step of a hold at constant speed [s]."""
 TIME_TOLERANCE_S = 1e-6
 """How close to its due time a deceleration is stopped for a configuration change [s]."""
 SECANT_STEPS = 8
 """Most re-sweeps that place a deceleration's end on a due time."""
 DECELS = ("decel_tod", "decel_10k", "approach_decel")
 """The decelerations whose start is delayed, in flight order."""
-ARRIVAL = ("decel_tod", "descent_mach", "descent_cas", "decel_10k", "descent_low",
-           "approach_decel", "final")
-"""The planned descent segments flown delayed, in flight order."""
-LEG_KEYS = ("t0", "x0", "m0", "h0", "cas0", "mach0", "h1", "cas1", "t1", "gamma0")
-"""What the delayed flight takes of each planned segment, per scenario (SI)."""
 DELAY_COLUMNS = ("delay_time_s", "delay_distance_km", "delay_fuel_kg",
                  "delay_overshoot_tod_nm", "delay_excess_tod_kt",
                  "delay_overshoot_10k_nm", "delay_excess_10k_kt",
@@ -83,248 +75,6 @@ DELAY_COLUMNS = ("delay_time_s", "delay_distance_km", "delay_fuel_kg",
                  "delay_status", "delay_error")
 """Summary columns of a batch with a ``pilot_delay_s`` column that descends."""
 _SHORT = {"decel_tod": "tod", "decel_10k": "10k", "approach_decel": "approach"}
-
-
-# ------------------------------------------------------------------ the planned legs
-
-@dataclass
-class Legs:
-    """The planned descent segments of ``n`` scenarios: per segment of :data:`ARRIVAL`
-    the arrays of :data:`LEG_KEYS` (NaN where the scenario's plan has no such segment
-    with extent); ``unmodelled`` flags a plan with other descent segments."""
-
-    n: int
-    values: dict[str, dict[str, FloatArray]] = field(default_factory=dict)
-    unmodelled: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-
-    @classmethod
-    def empty(cls, n: int) -> Legs:
-        return cls(n, {label: {k: np.full(n, np.nan) for k in LEG_KEYS} for label in ARRIVAL},
-                   np.zeros(n, dtype=bool))
-
-    def present(self, label: str) -> BoolArray:
-        return np.isfinite(self.values[label]["t0"])
-
-    def take(self, rows: IntArray) -> Legs:
-        return Legs(rows.size, {label: {k: a[rows] for k, a in leg.items()}
-                                for label, leg in self.values.items()}, self.unmodelled[rows])
-
-    def record(self, sw: SweptSegment) -> None:
-        """Keep the start and end of a flown (forward) descent segment of ``sw.idx``."""
-        label = sw.segment.label
-        moved = sw.last > 0
-        if not np.any(moved):
-            return
-        ids = sw.idx[moved]
-        if label not in self.values:
-            self.unmodelled[ids] = True
-            return
-        leg = self.values[label]
-        r = np.flatnonzero(moved)
-        first = (np.cumsum(sw.last + 1) - (sw.last + 1))[r]
-        final = first + sw.last[r]
-        cas = sw.nodes.condition.cas
-        # a segment flown in pieces (a constrained path stops at waypoints) keeps the
-        # first piece's start and the last one's end
-        new = np.isnan(leg["t0"][ids])
-        for key, value in (("t0", sw.y.t[r, 0]), ("x0", sw.y.x[r, 0]), ("m0", sw.y.mass[r, 0]),
-                           ("h0", sw.y.h[r, 0]), ("cas0", cas[first]),
-                           ("mach0", sw.nodes.condition.mach[first]),
-                           ("gamma0", sw.trimmed.gamma[first])):
-            leg[key][ids[new]] = value[new]
-        for key, value in (("h1", sw.y.h[r, sw.last[r]]), ("cas1", cas[final]),
-                           ("t1", sw.y.t[r, sw.last[r]])):
-            leg[key][ids] = value
-
-
-def legs_from_history(history: pd.DataFrame) -> Legs:
-    """The planned descent segments of one flight's history (a :class:`FlightResult`'s)."""
-    legs = Legs.empty(1)
-    labels = history["segment"].to_numpy()
-    starts = [i for i in range(labels.size) if i == 0 or labels[i] != labels[i - 1]]
-    seen_cruise = False
-    for a, b in zip(starts, [*starts[1:], labels.size - 1], strict=True):
-        label = str(labels[a])
-        if label in ("cruise", "step_climb"):
-            seen_cruise = True
-            continue
-        if not seen_cruise or b <= a:
-            continue
-        if label not in legs.values:
-            legs.unmodelled[0] = True
-            continue
-        row0, row1 = history.iloc[a], history.iloc[b]
-        leg = legs.values[label]
-        for key, value in (("t0", row0["t_s"]), ("x0", row0["distance_km"] * 1000.0),
-                           ("m0", row0["mass_kg"]), ("h0", row0["altitude_ft"] * FT),
-                           ("cas0", row0["cas_kt"] * KT), ("mach0", row0["mach"]),
-                           ("h1", row1["altitude_ft"] * FT), ("cas1", row1["cas_kt"] * KT),
-                           ("t1", row1["t_s"]), ("gamma0", row0["gamma_deg"] * DEG)):
-            leg[key][0] = float(value)
-    return legs
-
-
-# ------------------------------------------------------------------ forward segments
-
-def _config(configs: Any, flap: FloatArray, gear: BoolArray) -> Configuration | None:
-    if configs is None:
-        return None
-    return Configuration(np.asarray(flap, dtype=float).copy(),
-                         np.asarray(gear, dtype=bool).copy(), np.zeros(np.size(flap)))
-
-
-@dataclass(frozen=True)
-class Hold:
-    """Constant CAS for ``duration`` [s] on an air path: ``gamma`` [rad] where finite, else
-    the pressure-altitude rate ``vs`` [m/s] (0: level); thrust the unknown (speedbrakes at
-    idle where idle is too much). Variable s = time [s]."""
-
-    label: str
-    duration: FloatArray
-    cas: FloatArray
-    vs: FloatArray
-    gamma: FloatArray
-    flap_deg: FloatArray
-    gear_down: BoolArray
-    configs: Any = None
-    step: float = HOLD_STEP_S
-    ceiling: ClassVar[bool] = False
-    stop_reason: ClassVar[str] = ("holding the speed on the path needs more drag than full "
-                                  "speedbrakes give at idle")
-
-    def grid(self, t0: FloatArray, _unused: FloatArray) -> FloatArray:
-        return subdivide(np.stack((t0, t0 + np.maximum(self.duration, 0.0)), axis=1),
-                         self.step)
-
-    def law(self, rows: IntArray) -> SpeedLaw:  # pragma: no cover - law_at is used
-        raise NotImplementedError
-
-    def law_at(self, rows: IntArray, nodes: NodeConditions) -> SpeedLaw:
-        c = nodes.condition
-        ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
-        by_vs = np.arcsin(np.clip(self.vs[rows] / (c.tas * ratio), -1.0, 1.0))
-        gamma = np.where(np.isfinite(self.gamma[rows]), self.gamma[rows], by_vs)
-        return SpeedLaw(TrimKind.PATH, on_mach=False, gamma=gamma)
-
-    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
-                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
-        return TrimCondition.at_speed(y.h, isa, mass, cg, cas=self.cas[rows],
-                                      config=_config(self.configs, self.flap_deg[rows],
-                                                     self.gear_down[rows]))
-
-    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        one = np.ones_like(trimmed.gs)
-        return one, trimmed.gs, -trimmed.fuel_flow, trimmed.roc_p
-
-    def stops(self, trimmed: TrimmedNodes, rows: IntArray) -> BoolArray:
-        sb = trimmed.speedbrake_deg
-        limit = np.inf if self.configs is None else float(self.configs.speedbrake_max_deg)
-        if sb is None:
-            return np.zeros(rows.size, dtype=bool)
-        return ~(np.nan_to_num(sb) <= limit + 1e-9)
-
-
-@dataclass(frozen=True)
-class DecelForward:
-    """An idle deceleration flown forwards from its CAS down to ``target`` [m/s] holding
-    the pressure-altitude rate ``vs`` [m/s] (0: level), in one configuration. Variable
-    s = −CAS [m/s]; a node on every speed of ``marks`` [m/s] passed."""
-
-    label: str
-    target: FloatArray
-    vs: FloatArray
-    flap_deg: FloatArray
-    gear_down: BoolArray
-    step: float
-    configs: Any = None
-    marks: tuple[float, ...] = ()
-    ceiling: ClassVar[bool] = False
-    stop_reason: ClassVar[str] = "idle thrust does not decelerate (dV/dt not negative)"
-
-    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
-        end = np.maximum(-self.target, s0)
-        inner = [np.clip(np.full_like(s0, -v), s0, end) for v in sorted(self.marks,
-                                                                        reverse=True)]
-        return subdivide(np.stack((s0, *inner, end), axis=1), self.step)
-
-    def law(self, rows: IntArray) -> SpeedLaw:
-        return SpeedLaw(TrimKind.ACCEL_VS, vs=self.vs[rows], rating=IDLE)
-
-    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
-                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
-        return TrimCondition.at_speed(y.h, isa, mass, cg, cas=-s,
-                                      config=_config(self.configs, self.flap_deg[rows],
-                                                     self.gear_down[rows]))
-
-    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        dt, dx, dm, dh = Accel.rates(self, trimmed, nodes, rows)  # type: ignore[arg-type]
-        return -dt, -dx, -dm, -dh
-
-    def stops(self, trimmed: TrimmedNodes, rows: IntArray) -> BoolArray:
-        return ~(trimmed.dvdt < 0.0)
-
-
-@dataclass(frozen=True)
-class DescentForward(IdleDescent):
-    """An idle descent at constant CAS or Mach flown forwards down to ``end`` [m].
-    Variable s = −h_p [m]; the rates are the backward descent's, negated, and a step's
-    time is the climb rule's for a rate linear in the variable."""
-
-    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
-        end = np.maximum(-self.end, s0)
-        inner = [np.clip(np.full_like(s0, -b), s0, end) for b in sorted(self.breaks,
-                                                                        reverse=True)]
-        return subdivide(np.stack((s0, *inner, end), axis=1), self.step)
-
-    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
-                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
-        return IdleDescent.condition(self, rows, -s, y, isa, mass, cg)
-
-    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        dt, dx, dm, dh = IdleDescent.rates(self, trimmed, nodes, rows)
-        return -dt, -dx, -dm, -dh
-
-
-@dataclass(frozen=True)
-class PathForward:
-    """The final approach flown forwards: constant CAS on the air path ``gamma`` [rad]
-    down to ``end`` [m], thrust the unknown (speedbrakes at idle where idle is too much),
-    in one configuration. Variable s = −h_p [m]."""
-
-    label: str
-    cas: FloatArray
-    gamma: FloatArray
-    end: FloatArray
-    flap_deg: FloatArray
-    gear_down: BoolArray
-    step: float
-    configs: Any = None
-    ceiling: ClassVar[bool] = False
-    stop_reason: ClassVar[str] = ("the path needs more drag than full speedbrakes give at "
-                                  "idle (deflection beyond the table's maximum)")
-
-    def grid(self, s0: FloatArray, _unused: FloatArray) -> FloatArray:
-        return subdivide(np.stack((s0, np.maximum(-self.end, s0)), axis=1), self.step)
-
-    def law(self, rows: IntArray) -> SpeedLaw:
-        return SpeedLaw(TrimKind.PATH, on_mach=False, gamma=self.gamma[rows])
-
-    def condition(self, rows: IntArray, s: FloatArray, y: NodeStates, isa: FloatArray,
-                  mass: FloatArray, cg: FloatArray) -> TrimCondition:
-        return TrimCondition.at_speed(-s, isa, mass, cg, cas=self.cas[rows],
-                                      config=_config(self.configs, self.flap_deg[rows],
-                                                     self.gear_down[rows]))
-
-    def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            per = 1.0 / trimmed.roc_p
-        return -per, -trimmed.gs * per, trimmed.fuel_flow * per, -np.ones_like(per)
-
-    stops = Hold.stops
 
 
 # ------------------------------------------------------------------ the forward flight
@@ -471,11 +221,11 @@ class Flight:
             end=leg["h1"][r], step=st.climb, residual_roc=0.0, breaks=st.altitude_nodes),
                  rows, lambda r: -self.h[r])
 
-    def approach(self) -> tuple[IntArray, FloatArray, FloatArray, npt.NDArray[np.object_]]:
+    def approach(self) -> tuple[FloatArray, npt.NDArray[np.object_]]:
         """The approach deceleration, its start and each configuration change delayed.
 
-        Returns the rows, and per row the due times [s] and configurations (flaps [deg],
-        gear) of the changes still to be made on the final, in order (NaN: none)."""
+        Returns per row the due times [s] and the configurations (flaps [deg], gear) of
+        the changes still to be made on the final, in order (NaN: none)."""
         rows = self.rows("approach_decel")
         leg = self.legs.values["approach_decel"]
         v_app = np.full(self.idx.size, np.nan)
@@ -523,7 +273,7 @@ class Flight:
         differs = (flap_app != landing[0]) | (gear_app != landing[1])
         final_due[rows[differs]] = self.t[rows[differs]] + self.tau[rows[differs]]
         due = np.concatenate((due, final_due[:, None]), axis=1)
-        return rows, due, np.zeros(0), configs
+        return due, configs
 
     def _cues(self, cue: FloatArray, speeds: FloatArray, since: int) -> None:
         """Fill the times at which the pieces flown since ``since`` pass each schedule speed
@@ -632,7 +382,7 @@ class Flight:
                 self.deceleration(label)
             elif label == "approach_decel":
                 if self.configs is not None:
-                    _, due, _, configs = self.approach()
+                    due, configs = self.approach()
             elif label == "final":
                 if due is not None and configs is not None:
                     self.final(due, configs)

@@ -44,7 +44,6 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox.flight import vnav
 from perfbox.flight.approach import approach_backward
-from perfbox.flight.delay import Legs
 from perfbox.flight.descent import (
     Seed,
     decel,
@@ -54,6 +53,7 @@ from perfbox.flight.descent import (
     subset,
     warm_start,
 )
+from perfbox.flight.legs import Legs
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.sequence import Sequence, level
 from perfbox.flight.state import wind_at
