@@ -304,3 +304,22 @@ def test_study_samples_the_delay(ac: Any, tmp_path: Any) -> None:
     for name in FIGURES:
         np.testing.assert_allclose(res[name].to_numpy(float), direct[name].to_numpy(float),
                                    rtol=1e-12, equal_nan=True)
+
+
+def test_max_distance_batch_equals_single(ac: Any) -> None:
+    # the descent's strategy is the plan's (max_distance: the longest glide's twist in
+    # the idle descents) in the batch and in the single flight alike (1e-7 relative:
+    # the batch's own agreement with single flights)
+    plan = perfbox.fly(ac, PROFILE, mass_kg=30000.0, strategy="max_distance")
+    one = fly_delayed_arrival(ac, plan, 5.0, strategy="max_distance").summary
+    fixed = fly_delayed_arrival(ac, plan, 5.0).summary
+    batch = perfbox.fly_batch(ac, pd.DataFrame({"mass_kg": [30000.0], "total_distance_km": 700.0,
+                                                "destination_elevation_ft": 0.0,
+                                                "pilot_delay_s": 5.0}),
+                              strategy="max_distance").iloc[0]
+    for name in FIGURES:
+        if not np.isnan(one[name]):
+            assert batch[name] == pytest.approx(one[name], rel=1e-7, abs=1e-9), name
+    assert fixed["delay_distance_km"] != one["delay_distance_km"]
+    with pytest.raises(EnvelopeError, match="strategy"):
+        fly_delayed_arrival(ac, plan, 5.0, strategy="fastest")

@@ -562,7 +562,8 @@ class DelayedArrival:
 
 def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
                         wind: Any = None, isa_dev_K: float = 0.0, cg_pct_mac: float = 25.0,
-                        route: Any = None, integrator: str = "trapezoidal",
+                        route: Any = None, strategy: str = "fixed",
+                        integrator: str = "trapezoidal",
                         climb_step_ft: float = 1000.0, accel_step_s: float = 2.0
                         ) -> DelayedArrival:
     """Fly a planned arrival with every speed and configuration change ``pilot_delay_s`` late.
@@ -581,6 +582,9 @@ def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
         ΔISA [K] and CG [% MAC], as in the plan.
     route : Route, optional
         The plan's route: its VNAV constraints are checked on the delayed flight.
+    strategy : str
+        The plan's winglet strategy: in descent ``max_distance`` flies the longest
+        glide's twist, the others the reference twist (as the plan).
     integrator, climb_step_ft, accel_step_s
         As :func:`perfbox.fly` (the plan's).
 
@@ -619,6 +623,11 @@ def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
                      wind_gradient_kt_per_ft=np.array([wind.gradient_kt_per_ft]),
                      wind_cross_kt=np.array([wind.cross_kt]),
                      strategy=np.array([strat.FIXED_CODE]), cost_index_kg_min=np.zeros(1))
+    if not isinstance(strategy, str) or strategy not in {s.value for s in strat.Strategy}:
+        raise EnvelopeError(f"strategy must be one of {[s.value for s in strat.Strategy]}, "
+                            f"got {strategy!r}")
+    if strategy == strat.Strategy.MAX_DISTANCE.value:
+        scen = replace(scen, strategy=np.array([strat.CODES[strat.Strategy.MAX_DISTANCE]]))
     constraints = None
     c = None if route is None else route.constraints
     if c is not None and c.any:
