@@ -53,8 +53,10 @@ def _segment(history: pd.DataFrame, label: str) -> tuple[pd.Series, pd.Series]:
 
 def test_zero_delay_reproduces_the_plan(ac: Any, plan: FlightResult) -> None:
     # τ = 0: every figure is exactly zero (the delayed and the undelayed forward flights
-    # are one computation), and the forward flight ends where the backward plan does,
-    # to the 0.1 % each segment keeps of solve_ivp (test_descent.py)
+    # are one computation), and the forward flight ends where the backward plan does:
+    # the same laws at the same steps, forwards and backwards, differ by the second-order
+    # quadratures' error terms (measured 2e-6 relative in time, distance and fuel;
+    # tolerance 1e-4, well inside the 0.1 % each keeps of solve_ivp, test_descent.py)
     d = fly_delayed_arrival(ac, plan, 0.0)
     assert d.summary["delay_status"] == "ok", d.summary["delay_error"]
     for name in FIGURES:
@@ -70,7 +72,7 @@ def test_zero_delay_reproduces_the_plan(ac: Any, plan: FlightResult) -> None:
                          ("mass_kg", end.mass_kg)):
         flown = ref[col] - d.reference[col].iloc[0]
         stretch = planned - start[col]
-        assert abs(flown / stretch - 1.0) < 1e-3, (col, flown, stretch)
+        assert abs(flown / stretch - 1.0) < 1e-4, (col, flown, stretch)
     # the configuration the forward flight ends in is the plan's landing one
     assert ref.flap_deg == 45.0 and bool(ref.gear_down)
     # a batch with pilot_delay_s = 0 leaves every column of today's summary bit for bit
