@@ -48,14 +48,18 @@ import pandas as pd
 
 from perfbox.errors import EnvelopeError
 from perfbox.flight import vnav
-from perfbox.flight.approach import APPROACH_STEP_FACTOR
+from perfbox.flight.approach import APPROACH_STEP_FACTOR, configurations
 from perfbox.flight.descent import subset
 from perfbox.flight.forward import DecelForward, DescentForward, Hold, PathForward
 from perfbox.flight.inputs import MAX_DELAY_S
 from perfbox.flight.legs import ARRIVAL, Legs, legs_from_history
+from perfbox.flight.prepare import flight_model, step_options
 from perfbox.flight.segments import NodeStates
 from perfbox.flight.state import Scenarios
 from perfbox.flight.sweep import SweptSegment, sweep
+from perfbox.flight.tod import _at_marks, descent_scenarios
+from perfbox.flight.wind import Wind
+from perfbox.trim import twist as strat
 from perfbox.units import FT, KT, NMI
 
 FloatArray = npt.NDArray[np.float64]
@@ -436,8 +440,6 @@ def _constraints(pieces: list[tuple[IntArray, SweptSegment]], m: int,
                  constraints: tuple[tuple[str, ...], Any, FloatArray]
                  ) -> npt.NDArray[np.object_]:
     """Per flight row ``0..m-1``, the first VNAV constraint its flown pieces miss ('')."""
-    from perfbox.flight.tod import _at_marks
-
     idents, c, marks = constraints
     h = np.full((m, marks.size), np.nan)
     v = np.full((m, marks.size), np.nan)
@@ -599,10 +601,6 @@ def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
         For a delay outside its range, a plan that does not descend or a wind that is
         not linear.
     """
-    from perfbox.flight.prepare import flight_model, step_options
-    from perfbox.flight.wind import Wind
-    from perfbox.trim import twist as strat
-
     tau = check_delay(pilot_delay_s)
     model = flight_model(aircraft)
     wind = Wind() if wind is None else wind
@@ -643,9 +641,6 @@ def fly_delayed_arrival(aircraft: Any, planned: Any, pilot_delay_s: float, *,
 def batch_columns(seq: Any, tau: FloatArray) -> dict[str, Any]:
     """The :data:`DELAY_COLUMNS` of every scenario of a flown batch (NaN and '' where the
     scenario did not end ok at its destination)."""
-    from perfbox.flight.approach import configurations
-    from perfbox.flight.tod import descent_scenarios
-
     f, rec = seq.flights, seq.descent
     n = f.t.size
     out: dict[str, Any] = {name: np.full(n, np.nan) for name in DELAY_COLUMNS}
