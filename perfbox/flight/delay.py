@@ -66,7 +66,7 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
-TIME_TOLERANCE_S = 1e-6
+TIME_TOLERANCE_S = 1e-3
 """How close to its due time a deceleration is stopped for a configuration change [s]."""
 SECANT_STEPS = 8
 """Most re-sweeps that place a deceleration's end on a due time."""
@@ -329,22 +329,29 @@ class Flight:
         w = np.where(t[i, k1] > t[i, k], (d - t[i, k]) / np.where(t[i, k1] > t[i, k],
                                                                  t[i, k1] - t[i, k], 1.0), 0.0)
         target = -(s[i, k] + w * (s[i, k1] - s[i, k]))
-        best = None
-        for _ in range(SECANT_STEPS):
-            best = sweep_to(r, target)
-            e = best.end()
-            miss = e.t - d
-            if np.all(np.abs(miss) <= TIME_TOLERANCE_S):
-                break
+        # each row iterated until its own end is on its due time, then kept: a row's
+        # result does not depend on the others of the batch
+        pending = np.arange(r.size)
+        for step_count in range(1, SECANT_STEPS + 1):
+            rows_now = r[pending]
+            best = sweep_to(rows_now, target[pending])
+            miss = best.end().t - d[pending]
+            done = np.abs(miss) <= TIME_TOLERANCE_S
+            if step_count == SECANT_STEPS:
+                done[:] = True
+            if np.any(done):
+                self._commit_rows(best, rows_now, np.flatnonzero(done))
+            i = np.arange(rows_now.size)
             last = best.last
             prev = np.maximum(last - 1, 0)
-            ds_dt = np.where(best.y.t[i, last] > best.y.t[i, prev],
-                             (best.s[i, last] - best.s[i, prev])
-                             / np.where(best.y.t[i, last] > best.y.t[i, prev],
-                                        best.y.t[i, last] - best.y.t[i, prev], 1.0), 0.0)
-            target = np.clip(target + miss * ds_dt, floor[r], self.cas[r])
-        assert best is not None
-        self.commit(best, r)
+            dt = best.y.t[i, last] - best.y.t[i, prev]
+            ds_dt = np.where(dt > 0.0, (best.s[i, last] - best.s[i, prev])
+                             / np.where(dt > 0.0, dt, 1.0), 0.0)
+            moved = np.clip(target[pending] + miss * ds_dt, floor[rows_now], self.cas[rows_now])
+            target[pending] = moved
+            pending = pending[~done]
+            if pending.size == 0:
+                break
 
     def _commit_rows(self, sw: SweptSegment, rows: IntArray, keep: IntArray) -> None:
         self.commit(subset(sw, keep), rows[keep])
