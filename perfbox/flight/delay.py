@@ -26,8 +26,9 @@ own difference from the backward plan cancelling (τ = 0 gives zero, exactly).
 The figures (:data:`DELAY_COLUMNS`): the change in time, ground distance and
 fuel to the threshold (the distance is how much further along the flight reaches
 the threshold's elevation: the sum of the overshoots), and for each deceleration
-the along-track overshoot of its target speed past the point the plan reaches
-it [NM] and the CAS in excess of the plan's at that point [kt]. With a route's
+the along-track overshoot of its target speed past the point the undelayed flight
+reaches it (the plan's point, to 2e-6 of the arrival) [NM] and the CAS in excess of
+the target there [kt]. With a route's
 VNAV constraints, the delayed flight's altitude and CAS at every constrained
 waypoint it flies are checked (:func:`perfbox.flight.vnav.violations`): a missed
 one is named in ``delay_error`` (``delay_status`` ``constraint``).
