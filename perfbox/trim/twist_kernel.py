@@ -12,16 +12,18 @@ seen winning (the first of equal ones). A candidate's objective is that of
 :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
 point's Mach and the candidate's twist in their order of operations.
 
-It covers what the trim kernel covers, with γ or dV/dt as the third unknown (a climb,
-an acceleration, an idle descent); the thrust unknown of level flight, where the fuel
-flow of each candidate is looked up in the engine tables, stays on numpy
-(:func:`applies`). The numpy search stays the reference and is what runs without
-numba or with ``set_kernel("numpy")``.
+It covers what the trim kernel covers (:func:`applies`): γ or dV/dt as the third
+unknown (a climb, an acceleration, an idle descent), and the thrust (level flight),
+where each candidate's fuel flow is that of the N1 giving its thrust — the bisection
+of :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust` over the point's thrust
+at the N1 nodes, then the fuel-flow table. The numpy search stays the reference and is
+what runs without numba or with ``set_kernel("numpy")``.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -30,8 +32,9 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet.correction import WingletFit
-from perfbox.tables import compiled
+from perfbox.tables import compiled, grid_kernel
 from perfbox.trim import kernel
 from perfbox.trim.balance import Problem, Unknown
 
@@ -53,12 +56,15 @@ _MACH, _CG, _WEIGHT, _QS = kernel.MACH, kernel.CG, kernel.WEIGHT, kernel.QS
 def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
     """Whether the compiled search is in use and covers these trims: the compiled trim
     kernel is in use, the aircraft's winglet correction is a :class:`WingletFit`, the
-    trims are of the clean aircraft with γ or dV/dt unknown."""
+    trims are of the clean aircraft with γ or dV/dt unknown, or the thrust with the
+    table engine model (:class:`~perfbox.aircraft.engine.EngineModel`)."""
     if compiled.kernel_name() != "numba":
         return False
     s = solution.inputs
     aero = aircraft.aero
-    return (s.config is None and s.unknown in (Unknown.GAMMA, Unknown.DVDT)
+    unknowns = (Unknown.GAMMA, Unknown.DVDT) + (
+        (Unknown.THRUST,) if isinstance(aircraft.engine, EngineModel) else ())
+    return (s.config is None and s.unknown in unknowns
             and isinstance(aero, AeroModel) and isinstance(aero.winglet, WingletFit)
             and kernel._tables(aero) is not None)
 
@@ -95,32 +101,79 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
     s = solution.inputs
     fit = aircraft.aero.winglet
     assert isinstance(fit, WingletFit)
-    problem = Problem(aircraft, s)
     m = s.size
     x0 = np.ascontiguousarray(solution.unknowns, dtype=float)
-    r0, jac = problem.fun_jac(x0, np.arange(m))
-    data, constants, tables = kernel.point_inputs(problem)
+    # (the per-point inputs do not depend on the twist: no winglet terms made for them)
+    data, constants, tables = kernel.point_inputs(Problem(aircraft, s.with_twist(None)))
+    has_twist = s.twist_deg is not None
+    twist = np.broadcast_to(s.twist_deg if has_twist else fit.twist_ref_deg, (m,))
     twist_lo, twist_hi = fit.twist_range_deg
+    level = s.unknown is Unknown.THRUST
+    fuel_flow = np.zeros(m) if level else solution.fuel_flow  # (a candidate's own in level)
     per_point = np.stack([
         np.asarray(strategy, dtype=float), np.broadcast_to(cost_index_kg_min / 60.0, (m,)),
         ground_speed, s.tas, atm.rate_ratio_unchecked(s.altitude, s.isa_dev), solution.gamma,
-        solution.fuel_flow]).astype(float)
+        fuel_flow, s.altitude, s.isa_dev, twist]).astype(float)
+    engine = _Engine.of(aircraft) if level else _Engine.empty()
     solve = _compiled()
-    return solve(x0, np.ascontiguousarray(r0), np.ascontiguousarray(jac), data,
-                 kernel._UNKNOWN_CODE[s.unknown], constants, tables,
+    return solve(x0, has_twist, data, kernel._UNKNOWN_CODE[s.unknown], constants, tables,
                  np.ascontiguousarray(fit._horner), fit.order_twist, fit.order_alpha,
                  float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
                  float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
                  float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
-                 np.array(stencils, dtype=float), KINDS[kind], per_point)
+                 np.array(stencils, dtype=float), KINDS[kind], per_point, *engine.arrays())
+
+
+class _Engine:
+    """The engine tables a level-flight candidate needs: the thrust table's (h, M, ΔISA)
+    grids, N1 nodes and values (the exact N1 inverse of
+    :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust`), and the packed fuel-flow
+    table (:mod:`perfbox.tables.grid_kernel`)."""
+
+    def __init__(self, count: float, thrust_grids: list[FloatArray], n1_nodes: FloatArray,
+                 thrust_values: FloatArray, fuel: Any) -> None:
+        self.count = float(count)
+        self.grids = np.ascontiguousarray(np.concatenate(thrust_grids), dtype=float)
+        self.sizes = np.array([g.size for g in thrust_grids], dtype=np.intp)
+        self.n1 = np.ascontiguousarray(n1_nodes, dtype=float)
+        self.values = np.ascontiguousarray(thrust_values.reshape(-1), dtype=float)
+        self.fuel = fuel
+
+    @classmethod
+    def of(cls, aircraft: Aircraft) -> _Engine:
+        found = _ENGINES.get(aircraft.engine)
+        if found is None:
+            eng = aircraft.engine
+            thrust = eng._thrust
+            group = eng._single["fuel_flow"]
+            found = _ENGINES[eng] = cls(aircraft.engine_spec.count,
+                                       [np.asarray(g, dtype=float) for g in thrust.grids[:3]],
+                                       eng._n1_nodes, thrust.values, grid_kernel.packed(group))
+        return found
+
+    @classmethod
+    def empty(cls) -> _Engine:
+        return _EMPTY
+
+    def arrays(self) -> tuple[Any, ...]:
+        f = self.fuel
+        return (self.count, self.grids, self.sizes, self.n1, self.values, f.grids, f.starts,
+                f.sizes, f.inv_h, f.strides, f.offsets, f.stack)
+
+
+_ENGINES: weakref.WeakKeyDictionary[Any, _Engine] = weakref.WeakKeyDictionary()
+_EMPTY = _Engine(1.0, [np.zeros(2)] * 3, np.zeros(2), np.zeros(16),
+                 grid_kernel.Packed.blank(4))
 
 
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_vertex", "_objective", "_candidate")
+_INLINE = ("_vertex", "_objective", "_candidate", "_terms")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
-                "_newton_step")
+                "_newton_step", "_residual_jacobian")
+_FROM_GRID = ("_cell", "_locate_one", "_blend")
+"""The table kernel's functions the level-flight candidates call."""
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 
 
@@ -135,8 +188,9 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         kernel._compiled()
-        compiled.jit_functions(globals(), _COMPILED, _INLINE,
-                               imported={name: getattr(kernel, name) for name in _FROM_KERNEL})
+        imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
+        imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
+        compiled.jit_functions(globals(), _COMPILED, _INLINE, imported=imported)
         _driver = globals()["_search_points"]
     return _driver
 
@@ -145,6 +199,8 @@ def _compiled() -> Callable[..., Any]:
 _table_values, _winglet = kernel._table_values, kernel._winglet
 _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
+_residual_jacobian = kernel._residual_jacobian
+_cell, _locate_one, _blend = grid_kernel._cell, grid_kernel._locate_one, grid_kernel._blend
 
 
 # ------------------------------------------------------------------ per point
@@ -183,23 +239,11 @@ def _objective(code: int, kind: int, unknown: int, third: float, ci: float, gs0:
 
 
 @_per_point
-def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
-               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
-               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
-               angles: tuple[float, float, float, float], state: tuple[Any, ...],
-               x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
-               unknown: int, constants: FloatArray, kind: int, per_point: FloatArray,
-               cos_gamma0: float) -> float:
-    """The objective of one candidate twist [deg] at point ``k``.
-
-    The winglet terms at the point's Mach polynomials ``q`` and this twist (into
-    ``g``, the steps of ``WingletFit.twist_terms``); the residuals of the
-    solved trim ``x0`` with them, from the point's table values ``clean``
-    (:func:`perfbox.trim.kernel._table_values`, which do not depend on the twist) and
-    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
-    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
-    (``cos_gamma0`` = cos γ of the solved trim)
-    """
+def _terms(q: FloatArray, twist: float, twist_ref: float, twist_lo: float, twist_hi: float,
+           n_twist: int, p_alpha: int, g: FloatArray, gk: int) -> None:
+    """The winglet terms of one point at a twist [deg] into ``g[:, :, gk]``: from the
+    point's Mach polynomials ``q``, Horner's rule in the twist offset, the steps of
+    :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms`."""
     x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
          ) - twist_ref
     for l in range(p_alpha + 1):
@@ -209,19 +253,114 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
             for j in range(n_twist - 2, -1, -1):
                 acc += q[(row + j) * (p_alpha + 1) + l]
                 acc *= x
-            g[l, c, 0] = acc
+            g[l, c, gk] = acc
+
+
+@_per_point
+def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
+               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
+               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
+               angles: tuple[float, float, float, float], state: tuple[Any, ...],
+               x0: FloatArray, r0: tuple[float, float, float], jac: tuple[Any, ...],
+               data: FloatArray, unknown: int, constants: FloatArray, kind: int,
+               per_point: FloatArray, cos_gamma0: float, engine_count: float,
+               fuel: tuple[Any, ...]) -> float:
+    """The objective of one candidate twist [deg] at point ``k``.
+
+    The winglet terms at this twist (:func:`_terms`, into ``g``); the residuals of the
+    solved trim ``x0`` with them, less its own ``r0`` (Jacobian ``jac``), from the
+    point's table values ``clean`` (:func:`perfbox.trim.kernel._table_values`, which do
+    not depend on the twist) and
+    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
+    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
+    (``cos_gamma0`` = cos γ of the solved trim); with the thrust unknown, the fuel flow
+    of the corrected thrust (:func:`_fuel_flow_at` with the arguments ``fuel``, the
+    point's thrust at the N1 nodes first)
+    """
+    _terms(q, twist, twist_ref, twist_lo, twist_hi, n_twist, p_alpha, g, 0)
     alpha = x0[0, k]
     d_cl, d_cd, d_cm = _winglet(g, 0, alpha, alpha_lo, alpha_hi)[:3]
     cl, cd, _, cm_cg = _combined(constants, clean[0] + d_cl, clean[2] + d_cd,
                                  clean[4] + d_cm, clean[8], clean[10], angles,
                                  data[_CG, k])[:4]
     r = _residual(state, data[_WEIGHT, k], data[_QS, k], cl, cd, cm_cg)
-    j = ((jac[0, 0, k], jac[0, 1, k], jac[0, 2, k]), (jac[1, 0, k], jac[1, 1, k], jac[1, 2, k]),
-         (jac[2, 0, k], jac[2, 1, k], jac[2, 2, k]))
-    step = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))
-    return _objective(int(per_point[0, k]), kind, unknown, x0[2, k] + step[2],
-                      per_point[1, k], per_point[2, k], per_point[3, k], per_point[4, k],
-                      cos_gamma0, per_point[6, k])
+    step = _newton_step(jac, (r[0] - r0[0], r[1] - r0[1], r[2] - r0[2]))
+    third = x0[2, k] + step[2]
+    wf = per_point[6, k]
+    if unknown == 2:  # the thrust: the fuel flow of its N1
+        (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
+         f_strides, f_offsets, f_stack, scratch) = fuel
+        wf = engine_count * _fuel_flow_at(third / engine_count, thrust_nodes, n1_nodes,
+                                          fuel_at, fuel_clip, f_grids, f_starts, f_sizes,
+                                          f_inv_h, f_strides, f_offsets, f_stack, scratch)
+    return _objective(int(per_point[0, k]), kind, unknown, third, per_point[1, k],
+                      per_point[2, k], per_point[3, k], per_point[4, k], cos_gamma0, wf)
+
+
+@_per_point
+def _thrust_nodes(altitude: float, mach: float, isa_dev: float, grids: FloatArray,
+                  sizes: IntArray, values: FloatArray, n_n1: int, out: FloatArray) -> None:
+    """The thrust per engine at every N1 node at one (h, M, ΔISA) into ``out``, as
+    ``EngineModel._cells`` and ``_at_column`` form it: the 8 corners' weights, the
+    product of (f or 1 − f) along h, M, ΔISA, and their sum in corner order."""
+    index = np.empty(3, dtype=np.intp)
+    frac = np.empty(3)
+    start = 0
+    for a in range(3):
+        size = sizes[a]
+        x = altitude if a == 0 else (mach if a == 1 else isa_dev)
+        lo, hi = grids[start], grids[start + size - 1]
+        x = lo if x < lo else (hi if x > hi else x)  # NaN stays NaN
+        i = _cell(grids, start, size, 0.0, x)
+        index[a] = i
+        frac[a] = (x - grids[start + i]) / (grids[start + i + 1] - grids[start + i])
+        start += size
+    strides = (sizes[1] * sizes[2] * n_n1, sizes[2] * n_n1, n_n1)
+    for col in range(n_n1):
+        total = 0.0
+        for corner in range(8):
+            offset = 0
+            weight = 1.0
+            for a in range(3):
+                bit = (corner >> (2 - a)) & 1
+                offset += (index[a] + bit) * strides[a]
+                weight = weight * (frac[a] if bit else 1.0 - frac[a])
+            total += weight * values[offset + col]
+        out[col] = total
+
+
+@_per_point
+def _fuel_flow_at(thrust: float, thrust_nodes: FloatArray, n1_nodes: FloatArray,
+                  fuel_at: FloatArray, fuel_clip: npt.NDArray[np.bool_], f_grids: FloatArray,
+                  f_starts: IntArray, f_sizes: IntArray, f_inv_h: FloatArray,
+                  f_strides: IntArray, f_offsets: IntArray, f_stack: FloatArray,
+                  scratch: FloatArray) -> float:
+    """Fuel flow per engine [kg/s] at the N1 that gives ``thrust`` per engine [N]: the
+    bisection of ``EngineModel.n1_for_thrust`` (``policy="clip"``) over the point's
+    ``thrust_nodes``, then the fuel-flow table at (h, M, ΔISA, N1) (``fuel_at`` holds
+    the point's h, M, ΔISA and receives the N1)."""
+    top = n1_nodes.size - 1
+    low, high = thrust_nodes[0], thrust_nodes[top]
+    fc = min(max(thrust, low), high) if thrust == thrust else thrust
+    lo, hi = 0, top
+    f_lo, f_hi = low, high
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        f_mid = thrust_nodes[mid]
+        if f_mid <= fc:
+            lo, f_lo = mid, f_mid
+        else:
+            hi, f_hi = mid, f_mid
+    fuel_at[3] = n1_nodes[lo] + (fc - f_lo) / (f_hi - f_lo) * (n1_nodes[hi] - n1_nodes[lo])
+    d = fuel_at.size
+    frac, inv_dx = scratch[:d], scratch[d:2 * d]
+    corners = f_offsets.size
+    v = scratch[2 * d:2 * d + corners]
+    base = _locate_one(fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h, f_strides,
+                       frac, inv_dx)
+    for c in range(corners):
+        v[c] = f_stack[0, base + f_offsets[c]]
+    return _blend(v, frac, inv_dx, scratch[2 * d + corners:].reshape((1, -1)), 0)
 
 
 @_per_point
@@ -247,20 +386,25 @@ def _vertex(x0: float, x1: float, x2: float, f0: float, f1: float, f2: float,
 
 
 @_per_point
-def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
-                   unknown: int, constants: FloatArray, tables: FloatArray,
+def _search_points(x0: FloatArray, has_twist: bool, data: FloatArray, unknown: int,
+                   constants: FloatArray, tables: FloatArray,
                    horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
                    mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
                    alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
-                   kind: int, per_point: FloatArray) -> FloatArray:
+                   kind: int, per_point: FloatArray, engine_count: float, e_grids: FloatArray,
+                   e_sizes: IntArray, n1_nodes: FloatArray, e_values: FloatArray,
+                   f_grids: FloatArray, f_starts: IntArray, f_sizes: IntArray,
+                   f_inv_h: FloatArray, f_strides: IntArray, f_offsets: IntArray,
+                   f_stack: FloatArray) -> FloatArray:
     """The search of :func:`perfbox.trim.twist.optimise_twist`, point by point.
 
     Parameters
     ----------
-    x0, r0 : ndarray, shape (3, n)
-        The solved trims' unknowns and their residuals.
-    jac : ndarray, shape (3, 3, n)
-        Their Jacobians.
+    x0 : ndarray, shape (3, n)
+        The solved trims' unknowns.
+    has_twist : bool
+        Whether they were solved with winglet terms (at the twists of ``per_point``),
+        else at the baseline.
     data, unknown, constants, tables
         As :func:`perfbox.trim.kernel._residual_jacobian`.
     horner : ndarray
@@ -273,9 +417,15 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         The coarse candidates and the refinements' half-widths [deg].
     kind : int
         Segment kind (:data:`KINDS`).
-    per_point : ndarray, shape (7, n)
+    per_point : ndarray, shape (10, n)
         Strategy code, cost index [kg/s], ground speed [m/s], TAS [m/s], T_std/T [-],
-        γ [rad] and fuel flow [kg/s] of each point.
+        γ [rad], fuel flow [kg/s], pressure altitude [m], ΔISA [K] and the solved
+        twist [deg] of each point.
+    engine_count, e_grids, e_sizes, n1_nodes, e_values
+        With the thrust unknown: the number of engines, the thrust table's (h, M, ΔISA)
+        grids (one after the other) and their sizes, its N1 nodes [%] and values [N].
+    f_grids, f_starts, f_sizes, f_inv_h, f_strides, f_offsets, f_stack
+        The fuel-flow table (:class:`perfbox.tables.grid_kernel.Packed`).
 
     Returns
     -------
@@ -285,13 +435,21 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
     n = x0.shape[1]
     out = np.empty(n)
     q = np.empty(horner.shape[0])
-    g = np.zeros((p_alpha + 1, 3, 1))
+    g = np.zeros((p_alpha + 1, 3, 1))  # a candidate's terms
+    g0 = np.zeros((p_alpha + 1, 3, n))  # the solved trims'
     n_grid, n_stages = grid.size, stencils.size
     values = np.empty(n_grid)
     centre = half = 0.0
     i = 0
     xs = np.empty(3)
     fs = np.empty(3)
+    thrust_nodes = np.empty(n1_nodes.size)
+    fuel_at = np.empty(4)
+    fuel_clip = np.ones(4, dtype=np.bool_)
+    scratch = np.empty(8 + 2 * f_offsets.size)
+    # (one argument: a call of more than 30 compiles to a *args call, which is not inlined)
+    fuel = (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
+            f_strides, f_offsets, f_stack, scratch)
     for k in range(n):
         # the point's Mach polynomial of every (coefficient, twist power, α power)
         mach_point = data[_MACH, k]
@@ -304,10 +462,19 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                 power = power * mach
                 acc += horner[row, i] * power
             q[row] = acc
+        # the solved trim's residuals and Jacobian, which each candidate corrects
+        if has_twist:
+            _terms(q, per_point[9, k], twist_ref, twist_lo, twist_hi, n_twist, p_alpha, g0, k)
+        r0, jac, _ = _residual_jacobian(x0[0, k], x0[1, k], x0[2, k], data, k, unknown,
+                                        constants, tables, has_twist, g0, alpha_lo, alpha_hi)
         clean = _table_values(tables, constants, x0[0, k], x0[1, k], mach_point)
         angles = _angles(clean[6], x0[0, k])
         state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)
         cos_gamma0 = math.cos(per_point[5, k])
+        if unknown == 2:
+            _thrust_nodes(per_point[7, k], mach_point, per_point[8, k], e_grids, e_sizes,
+                          e_values, n1_nodes.size, thrust_nodes)
+            fuel_at[0], fuel_at[1], fuel_at[2] = per_point[7, k], mach_point, per_point[8, k]
         # one evaluation site (compiled once): the grid, each stencil, the last vertex
         best_x, best_f = grid[0], math.inf
         vertex = 0.0
@@ -325,7 +492,8 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                 x = vertex
             f = _candidate(x, k, q, g, n_twist, p_alpha, twist_ref, twist_lo, twist_hi,
                            alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
-                           unknown, constants, kind, per_point, cos_gamma0)
+                           unknown, constants, kind, per_point, cos_gamma0, engine_count,
+                           fuel)
             if e == 0 or f < best_f:  # the first of the smallest
                 best_x, best_f = x, f
             if e < n_grid:
