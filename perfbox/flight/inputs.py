@@ -331,23 +331,14 @@ def envelope_errors(envelope: OperatingEnvelope, p: dict[str, Any], s: dict[str,
     low, high = s["twist_min_deg"], s["twist_max_deg"]
     flag_rows(msg, np.isnan(low) | np.isnan(high) | ~(low <= high),
               _fmt("twist_min_deg", low, "must not be NaN nor above twist_max_deg"))
-    delay = delay_messages(s["pilot_delay_s"])
-    flag_rows(msg, delay != "", delay)
+    tau = s["pilot_delay_s"]
+    flag_rows(msg, ~((tau >= 0.0) & (tau <= MAX_DELAY_S)),
+              _fmt("pilot_delay_s", tau, f"s is outside [0, {MAX_DELAY_S:g}] s"))
     return msg
 
 
 MAX_DELAY_S = 120.0
 """Longest pilot response delay accepted [s] (a response, not a hold)."""
-
-
-def delay_messages(tau: FloatArray) -> npt.NDArray[np.object_]:
-    """Per scenario, why its ``pilot_delay_s`` is refused ('' if it is fine)."""
-    tau = np.asarray(tau, dtype=float)
-    bad = ~((tau >= 0.0) & (tau <= MAX_DELAY_S))
-    out = np.full(tau.size, "", dtype=object)
-    out[bad] = [f"pilot_delay_s = {v:.6g} s is outside [0, {MAX_DELAY_S:g}] s"
-                for v in tau[bad]]
-    return out
 
 
 SCENARIO_DEFAULTS: dict[str, Any] = {
