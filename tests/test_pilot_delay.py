@@ -306,6 +306,17 @@ def test_study_samples_the_delay(ac: Any, tmp_path: Any) -> None:
     for name in FIGURES:
         np.testing.assert_allclose(res[name].to_numpy(float), direct[name].to_numpy(float),
                                    rtol=1e-12, equal_nan=True)
+    # the report's table: each strategy's mean ± std over its runs, as the results give it
+    from perfbox.studies.report import format_mean_std
+
+    table = result.delay
+    assert list(table.index) == ["fixed", "max_distance"]
+    for strategy in table.index:
+        x = res.loc[res["strategy"] == strategy, "delay_time_s"].to_numpy(float)
+        assert table.loc[strategy, "n"] == str(x.size)
+        assert table.loc[strategy, "time [s]"] == format_mean_std(x.mean(), x.std(ddof=1))
+        assert table.loc[strategy, "not flown delayed [%]"] == "0"
+    assert "## Pilot response delay" in (tmp_path / "out" / "report.md").read_text("utf-8")
 
 
 def test_max_distance_batch_equals_single(ac: Any) -> None:

@@ -33,6 +33,7 @@ from perfbox.studies.outputs import (
     DESCENT_OUTPUTS,
     EMISSION_OUTPUTS,
     FLIGHT_OUTPUTS,
+    TEXT_COLUMNS,
     TWIST_OUTPUTS,
 )
 from perfbox.studies.report import (
@@ -104,6 +105,12 @@ class ResultColumns:
     twist_held : dict
         Strategy -> the time on a twist actuator limit [s] of each scenario (NaN where
         not ok), when the scenarios have a limit (else empty).
+    delay : dict
+        ``(strategy, column)`` -> float array, when the scenarios give a pilot response
+        delay on arrival (else empty): the numeric delay columns (``delay_time_s`` …;
+        NaN where the run or its delayed arrival is not ok), and ``(strategy,
+        "delay_ok")`` 1.0 / 0.0 whether the delayed arrival is ok (NaN where the run
+        is not ok).
     """
 
     n: int
@@ -116,6 +123,7 @@ class ResultColumns:
     columns: tuple[str, ...] = ()
     trip: dict[tuple[str, str], FloatArray] = field(default_factory=dict, repr=False)
     twist_held: dict[str, FloatArray] = field(default_factory=dict, repr=False)
+    delay: dict[tuple[str, str], FloatArray] = field(default_factory=dict, repr=False)
 
     def column(self, strategy: str, name: str) -> FloatArray:
         """A kept results column of ``strategy`` in scenario order."""
@@ -188,6 +196,7 @@ class Collector:
         self.inputs: dict[str, _Input] = {}
         self.trip: dict[tuple[str, str], FloatArray] = {}
         self.twist_held: dict[str, FloatArray] = {}
+        self.delay: dict[tuple[str, str], FloatArray] = {}
         self._failures: dict[int, pd.DataFrame] = {}
 
     def add(self, first: int, flown: pd.DataFrame) -> pd.DataFrame:
@@ -215,6 +224,8 @@ class Collector:
                 rows = strategy == name
                 array = self.twist_held.setdefault(name, np.full(self.n, np.nan))
                 array[ids[rows]] = np.where(status[rows] == "ok", held[rows], np.nan)
+        if "delay_status" in frame:
+            self._add_delay(frame, ids, strategy, status)
         rows = strategy == self.strategies[0]
         at = ids[rows]
         for name in frame.columns:
@@ -245,6 +256,23 @@ class Collector:
                 values = frame[column].to_numpy(float)[rows]
                 array[at] = np.where(ok, values, np.nan) if column in own else values
 
+    def _add_delay(self, frame: pd.DataFrame, ids: npt.NDArray[np.intp],
+                   strategy: npt.NDArray[np.object_], status: npt.NDArray[np.object_]
+                   ) -> None:
+        """Keep the delay columns of the runs, per strategy (see :class:`ResultColumns`)."""
+        delay_ok = frame["delay_status"].to_numpy(object) == "ok"
+        numeric = [c for c in DELAY_OUTPUTS if c in frame and c not in TEXT_COLUMNS]
+        for name in self.strategies:
+            rows = strategy == name
+            at = ids[rows]
+            ok = status[rows] == "ok"
+            flag = self.delay.setdefault((name, "delay_ok"), np.full(self.n, np.nan))
+            flag[at] = np.where(ok, delay_ok[rows].astype(float), np.nan)
+            for column in numeric:
+                array = self.delay.setdefault((name, column), np.full(self.n, np.nan))
+                values = frame[column].to_numpy(float)[rows]
+                array[at] = np.where(ok & delay_ok[rows], values, np.nan)
+
     def _derived(self) -> set[str]:
         """Output columns (not inputs): the flight outputs and the compared quantities."""
         names = (set(FLIGHT_OUTPUTS) | set(EMISSION_OUTPUTS) | set(DESCENT_OUTPUTS)
@@ -266,7 +294,7 @@ class Collector:
         return ResultColumns(n=self.n, strategies=self.strategies, reference=self.reference,
                              ok=self.ok, values=self.values, inputs=self.inputs,
                              failures=failures, columns=names, trip=self.trip,
-                             twist_held=self.twist_held)
+                             twist_held=self.twist_held, delay=self.delay)
 
 
 def summarize_columns(columns: ResultColumns, metrics: Sequence[Metric],

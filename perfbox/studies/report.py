@@ -342,6 +342,37 @@ def twist_limit_table(held: Mapping[str, np.ndarray], strategies: Sequence[str]
     return pd.DataFrame(rows).T.rename_axis("strategy")
 
 
+DELAY_QUANTITIES = (("delay_time_s", "time [s]"), ("delay_fuel_kg", "fuel [kg]"),
+                    ("delay_distance_km", "distance [km]"),
+                    ("delay_overshoot_10k_nm", "overshoot, 250 kt at 10,000 ft [NM]"),
+                    ("delay_overshoot_approach_nm", "overshoot, approach speed [NM]"))
+"""The pilot-delay columns of the report's table, with their titles."""
+
+
+def delay_table(delay: Mapping[tuple[str, str], np.ndarray], strategies: Sequence[str]
+                ) -> pd.DataFrame:
+    """Return the changes a pilot response delay makes to each strategy's arrival: mean
+    ± std of :data:`DELAY_QUANTITIES` over the runs whose delayed arrival is ok, their
+    number, and the share of the runs ok whose delayed arrival is not (a constraint
+    missed or an arrival that cannot be flown delayed)."""
+    rows = {}
+    for strategy in strategies:
+        row = {}
+        for column, title in DELAY_QUANTITIES:
+            x = delay.get((strategy, column), np.full(0, np.nan))
+            x = x[np.isfinite(x)]
+            row[title] = format_mean_std(
+                float(np.mean(x)) if x.size else float("nan"),
+                float(np.std(x, ddof=1)) if x.size > 1 else float("nan"))
+        flag = delay.get((strategy, "delay_ok"), np.full(0, np.nan))
+        flag = flag[np.isfinite(flag)]
+        row["n"] = str(int(flag.sum()))
+        row["not flown delayed [%]"] = (format_number(100.0 * float(np.mean(flag == 0.0)))
+                                        if flag.size else "")
+        rows[strategy] = row
+    return pd.DataFrame(rows).T.rename_axis("strategy")
+
+
 def spread_table(summary: pd.DataFrame, strategy: str) -> pd.DataFrame:
     """Return one strategy's statistics per quantity, formatted: mean, std, min,
     2.5 % and 97.5 % percentiles, max and the number of compared scenarios."""
@@ -372,11 +403,13 @@ def study_sections(study: Study, *, summary: pd.DataFrame, failures: pd.DataFram
                    notes: Sequence[str] = (), version: str = "",
                    baseline: pd.DataFrame | None = None,
                    trip: pd.DataFrame | None = None,
-                   twist_limit: pd.DataFrame | None = None) -> list[ReportSection]:
+                   twist_limit: pd.DataFrame | None = None,
+                   delay: pd.DataFrame | None = None) -> list[ReportSection]:
     """Return the sections of a study report (for :func:`render_markdown` and
     :func:`render_html`); ``trip`` (:func:`trip_table`) adds the trip section of a
     study that descends to a destination, ``twist_limit`` (:func:`twist_limit_table`)
-    the twist actuation section of a study with a twist actuator limit."""
+    the twist actuation section of a study with a twist actuator limit, ``delay``
+    (:func:`delay_table`) the pilot response delay section of one with a delay."""
     summary = summary[summary["column"].isin(
         [c for m in metrics for c in (m.delta_col, m.pct_col)])]
     ref = study.reference
@@ -416,6 +449,15 @@ def study_sections(study: Study, *, summary: pd.DataFrame, failures: pd.DataFram
             "strategy's twist schedule is flown as the actuator can follow it. The time on a "
             "limit is that of the flight's steps whose twist is held off the strategy's "
             "choice at both ends (runs with status ok).",)))
+    if delay is not None and len(delay):
+        sections.append(ReportSection("Pilot response delay", table=delay, paragraphs=(
+            "The scenarios give the pilot a response delay on arrival: every deceleration "
+            "and every flap or gear change of the arrival is made that long after the plan "
+            "has it. Each figure is the delayed arrival's change against the same arrival "
+            "flown without the delay, to the threshold: the time, fuel and ground distance "
+            "to it, and how far past the undelayed flight's point each deceleration reaches "
+            "its speed (the overshoots add up along the arrival). Mean ± standard "
+            "deviation over the runs whose delayed arrival is ok (n).",)))
     sections += [ReportSection(f"Spread: {s}", table=spread_table(summary, s)) for s in compared]
     sections.append(ReportSection(
         "Runs not ok", table=failures.set_index("scenario_id") if len(failures) else None,

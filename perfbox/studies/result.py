@@ -56,6 +56,9 @@ class StudyResult:
     twist_limit : pandas.DataFrame or None
         The time on a twist actuator limit per strategy
         (:func:`perfbox.studies.report.twist_limit_table`), when the scenarios have one.
+    delay : pandas.DataFrame or None
+        The changes a pilot response delay makes to the arrival, per strategy
+        (:func:`perfbox.studies.report.delay_table`), when the scenarios give one.
     """
 
     study: Study
@@ -71,6 +74,7 @@ class StudyResult:
     baseline: pd.DataFrame | None = field(repr=False, default=None)
     trip: pd.DataFrame | None = field(repr=False, default=None)
     twist_limit: pd.DataFrame | None = field(repr=False, default=None)
+    delay: pd.DataFrame | None = field(repr=False, default=None)
 
     @cached_property
     def results(self) -> pd.DataFrame:
@@ -106,7 +110,7 @@ class StudyResult:
             version=__version__,
             baseline=(self.baseline if self.baseline is not None else report.baseline_table(
                 self.results, self.metrics, self.study.reference)), trip=self.trip,
-            twist_limit=self.twist_limit)
+            twist_limit=self.twist_limit, delay=self.delay)
         if self.analysis is not None:
             sections += uncertainty.sections(self.analysis, list(self.figures))
         return sections

@@ -391,10 +391,13 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
             if columns.trip else None)
     twist_limit = (report.twist_limit_table(columns.twist_held, definition.strategies)
                    if columns.twist_held else None)
+    delay = (report.delay_table(columns.delay, definition.strategies)
+             if columns.delay else None)
     result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, summary=summary,
                          failures=columns.failures, figures=figures, histories=histories,
                          out=directory, notes=tuple(notes), analysis=analysed,
-                         baseline=baseline, trip=trip, twist_limit=twist_limit)
+                         baseline=baseline, trip=trip, twist_limit=twist_limit,
+                         delay=delay)
     if directory is not None:
         result.write(directory)
     return result
