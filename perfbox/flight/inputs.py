@@ -331,7 +331,14 @@ def envelope_errors(envelope: OperatingEnvelope, p: dict[str, Any], s: dict[str,
     low, high = s["twist_min_deg"], s["twist_max_deg"]
     flag_rows(msg, np.isnan(low) | np.isnan(high) | ~(low <= high),
               _fmt("twist_min_deg", low, "must not be NaN nor above twist_max_deg"))
+    tau = s["pilot_delay_s"]
+    flag_rows(msg, ~((tau >= 0.0) & (tau <= MAX_DELAY_S)),
+              _fmt("pilot_delay_s", tau, f"s is outside [0, {MAX_DELAY_S:g}] s"))
     return msg
+
+
+MAX_DELAY_S = 120.0
+"""Longest pilot response delay accepted [s] (a response, not a hold)."""
 
 
 SCENARIO_DEFAULTS: dict[str, Any] = {
@@ -346,9 +353,11 @@ SCENARIO_DEFAULTS: dict[str, Any] = {
     "twist_rate_deg_per_s": np.inf,
     "twist_min_deg": -np.inf,
     "twist_max_deg": np.inf,
+    "pilot_delay_s": 0.0,
 }
 """Scenario columns beside the profile fields, and their defaults (the twist actuator's
-rate and travel limits: none by default, the data's twist range being the only limit)."""
+rate and travel limits: none by default, the data's twist range being the only limit; the
+pilot's response delay on arrival, :mod:`perfbox.flight.delay`: none)."""
 TWIST_LIMIT_INPUTS = ("twist_rate_deg_per_s", "twist_min_deg", "twist_max_deg")
 """The scenario columns of the twist actuator (:mod:`perfbox.flight.actuator`)."""
 
