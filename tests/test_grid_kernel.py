@@ -89,7 +89,7 @@ def _equal(ref, fast):
 @pytest.mark.parametrize("policy", ["clip", "nan"])
 @pytest.mark.parametrize("gradient, leading", [(False, None), (True, None), (True, 1)])
 def test_values_and_slopes_are_numpys(group, policy, gradient, leading):
-    coords = _points(group, 400, 1)
+    coords = _points(group, 200, 1)  # (values-only lookups go compiled up to 256 points)
     ref, fast = _both(group, coords, policy, gradient, leading)
     assert not ref[2].all() and ref[2].any()  # points inside and outside
     _equal(ref, fast)

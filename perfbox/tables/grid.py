@@ -26,6 +26,12 @@ SEARCH_POINTS = 256
 STACK_POINTS = 256
 """Up to this many points a group interpolates all its tables at once, else one by one."""
 
+COMPILED_VALUES_POINTS = 256
+"""With the compiled kernels in use, values without slopes on fewer than four axes are
+interpolated compiled up to this many points, by numpy beyond (measured: numpy's
+vectorised search and blend are faster there, 0.5-0.9x for 500 to 30,000 points on two
+and three axes; with slopes, or on four axes, the compiled one is faster at any size)."""
+
 
 def cell_index(grid: FloatArray, x: FloatArray, uniform: bool) -> npt.NDArray[np.intp]:
     """Cell of each point: ``searchsorted(grid, x, side="right") - 1`` clipped to [0, n - 2].
@@ -131,7 +137,8 @@ class GridGroup:
             One per axis (of the ``leading`` ones), empty without ``gradient``.
         inside : ndarray of bool, shape (n,)
         """
-        if compiled.kernel_name() == "numba":
+        if compiled.kernel_name() == "numba" and (
+                gradient or len(self.grids) >= 4 or coords[0].size <= COMPILED_VALUES_POINTS):
             return self._evaluate_compiled(coords, policy, gradient, leading)
         inside, base, fracs, inv_dx = self._locate(coords, policy)
         indices = base + self._offsets  # flat index of each corner, shape (corners, points)
