@@ -154,8 +154,7 @@ class GridGroup:
             values = np.stack([r[0] for r in results])
             slopes = [np.stack([r[1][k] for r in results]) for k in range(wanted)]
         if policy == "nan" and not inside.all():
-            values = np.where(inside, values, np.nan)
-            slopes = [np.where(inside, g, np.nan) for g in slopes]
+            values, slopes = _nan_outside(values, slopes, inside)
         return values, slopes, inside
 
     def _evaluate_compiled(
@@ -163,10 +162,7 @@ class GridGroup:
     ) -> tuple[FloatArray, list[FloatArray], BoolArray]:
         """:meth:`evaluate_stacked` by :func:`perfbox.tables.grid_kernel.evaluate`: the
         bounds, the error and the NaN policy here, the interpolation compiled."""
-        oks = [(x >= lo) & (x <= hi) for x, (lo, hi) in zip(coords, self._limits, strict=True)]
-        inside = oks[0]
-        for ok in oks[1:]:
-            inside = inside & ok
+        oks, inside = self._bounds(coords)
         outside = not inside.all()
         if outside and policy == "raise":
             self._locate(coords, policy)  # raises, naming the first axis and value outside
@@ -175,18 +171,23 @@ class GridGroup:
         values, grads = grid_kernel.evaluate(self, coords, clip, wanted)
         slopes = list(grads)
         if policy == "nan" and outside:
-            values = np.where(inside, values, np.nan)
-            slopes = [np.where(inside, g, np.nan) for g in slopes]
-        return values, slopes, np.broadcast_to(inside, values.shape[1:]).copy()
+            values, slopes = _nan_outside(values, slopes, inside)
+        return values, slopes, inside
+
+    def _bounds(self, coords: list[FloatArray]) -> tuple[list[BoolArray], BoolArray]:
+        """Per axis, the points within its bounds (with :attr:`_limits`' tolerance), and
+        the points within them on every axis."""
+        oks = [(x >= lo) & (x <= hi) for x, (lo, hi) in zip(coords, self._limits, strict=True)]
+        inside = oks[0]
+        for ok in oks[1:]:
+            inside = inside & ok
+        return oks, inside
 
     def _locate(
         self, coords: list[FloatArray], policy: Policy
     ) -> tuple[BoolArray, npt.NDArray[np.intp], list[FloatArray], list[FloatArray]]:
         """Bounds mask, flat index of the lower corner, fractions and 1/Δx of each point."""
-        oks = [(x >= lo) & (x <= hi) for x, (lo, hi) in zip(coords, self._limits, strict=True)]
-        inside = oks[0]
-        for ok in oks[1:]:
-            inside = inside & ok
+        oks, inside = self._bounds(coords)
         outside = not inside.all()
         many = coords[0].size > SEARCH_POINTS
         base: npt.NDArray[np.intp] | None = None
@@ -214,6 +215,12 @@ class GridGroup:
             base = term if base is None else base + term
         assert base is not None
         return inside, base, fracs, inv_dx
+
+
+def _nan_outside(values: FloatArray, slopes: list[FloatArray], inside: BoolArray
+                 ) -> tuple[FloatArray, list[FloatArray]]:
+    """The values and slopes NaN at the points outside (the ``"nan"`` policy)."""
+    return (np.where(inside, values, np.nan), [np.where(inside, g, np.nan) for g in slopes])
 
 
 def _multilinear(
