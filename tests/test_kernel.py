@@ -150,7 +150,8 @@ def test_batch_and_single_points_are_the_same(ac):
         assert one.alpha_deg == batch.alpha_deg[k] and one.gamma_deg == batch.gamma_deg[k]
 
 
-def test_configured_and_speedbrake_trims_stay_on_numpy(ac):
+def test_configured_and_speedbrake_trims_are_compiled(ac):
+    # (their results against numpy's: tests/test_config_kernel.py)
     from perfbox.aircraft.configuration import Configuration
 
     pytest.importorskip("numba")
@@ -161,12 +162,14 @@ def test_configured_and_speedbrake_trims_stay_on_numpy(ac):
                                config=Configuration(flap_deg=np.full(n, 20.0),
                                                     gear_down=np.zeros(n, dtype=bool),
                                                     speedbrake_deg=np.zeros(n)))
-    assert not kernel.applies(Problem(ac, assemble(ac, c, SpeedLaw(TrimKind.LEVEL))))
+    assert kernel.applies(Problem(ac, assemble(ac, c, SpeedLaw(TrimKind.LEVEL))))
     clean = TrimCondition.at_speed(np.full(n, 9000.0), np.zeros(n), np.full(n, 30000.0),
                                    np.full(n, 25.0), cas=np.full(n, 140.0))
     law = SpeedLaw(TrimKind.PATH_SPEEDBRAKE, rating="IDLE", gamma=np.full(n, -0.06))
-    assert not kernel.applies(Problem(ac, assemble(ac, clean, law)))
+    assert kernel.applies(Problem(ac, assemble(ac, clean, law)))
     assert kernel.applies(Problem(ac, assemble(ac, clean, SpeedLaw(TrimKind.LEVEL))))
+    kernel.set_kernel("numpy")
+    assert not kernel.applies(Problem(ac, assemble(ac, c, SpeedLaw(TrimKind.LEVEL))))
 
 
 # ------------------------------------------------------------------ the choice

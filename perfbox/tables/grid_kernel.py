@@ -100,7 +100,7 @@ def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
 
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
-_INLINE = ("_cell", "_locate_one", "_blend")
+_INLINE = ("_cell", "_locate_one", "_inside_one", "_blend")
 _driver: Callable[..., Any] | None = None
 
 
@@ -170,6 +170,18 @@ def _locate_one(x: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatArray,
         inv_dx[k] = inv
         base += i * strides[k]
     return base
+
+
+@_per_point
+def _inside_one(x: FloatArray, grids: FloatArray, starts: IntArray, sizes: IntArray) -> bool:
+    """Whether one point ``x`` (d,) lies within the grids on every axis, with the 1e-9
+    relative tolerance of ``GridGroup._limits`` (NaN: outside). For a compiled caller
+    that needs a point's in-range flag (the bounds of a batch stay in numpy)."""
+    inside = True
+    for k in range(x.size):
+        lo, hi = grids[starts[k]], grids[starts[k] + sizes[k] - 1]
+        inside = inside and x[k] >= lo - 1e-9 * (hi - lo) and x[k] <= hi + 1e-9 * (hi - lo)
+    return inside
 
 
 @_per_point

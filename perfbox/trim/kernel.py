@@ -8,13 +8,17 @@ same start, step limit (the whole step scaled), up to four step halvings while t
 largest scaled residual does not fall, the same tolerance on every scaled residual,
 the same iteration limit, and a singular Jacobian leaves the point unconverged. The
 residuals and the analytic Jacobian are those of
-:meth:`perfbox.trim.balance.Problem.evaluate` for the clean aircraft (no
-configuration) with γ, dV/dt or the thrust as the third unknown, the table lookups
-those of :class:`perfbox.tables.grid.GridGroup` under the ``"clip"`` policy and the
-winglet increments those of
-:meth:`perfbox.aircraft.winglet.correction.WingletFit.delta_at`. The numpy path stays
-the reference: everything else (the speedbrake unknown, a configuration, the scipy
-method and the scipy fallback of the points that do not converge) is solved by it.
+:meth:`perfbox.trim.balance.Problem.evaluate` with γ, dV/dt, the thrust or the
+speedbrake deflection as the third unknown, the table lookups those of
+:class:`perfbox.tables.grid.GridGroup` under the ``"clip"`` policy and the winglet
+increments those of :meth:`perfbox.aircraft.winglet.correction.WingletFit.delta_at`.
+With a configuration (flaps, gear, speedbrakes) its increments are those of
+:meth:`perfbox.aircraft.configuration.ConfigurationSet.coefficient_increments`: the
+flap and speedbrake tables looked up at each evaluation by the per-point cell search
+and blend of :mod:`perfbox.tables.grid_kernel`, the gear's (which depend on the Mach
+number alone) once per point before the iteration. The numpy path stays the
+reference: the scipy method and the scipy fallback of the points that do not converge
+are solved by it, and so is everything when numba is not installed.
 
 Which path solves is the process-wide choice of :mod:`perfbox.tables.compiled`
 (:func:`set_kernel`, ``PERFBOX_KERNEL``); numba is imported, and the kernel compiled (or
@@ -35,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.configuration import ConfigurationSet
 from perfbox.aircraft.winglet.correction import TwistTerms, WingletFit
 from perfbox.tables import compiled, grid_kernel
 from perfbox.tables.compiled import (  # noqa: F401  (the choice, where it was first)
@@ -44,7 +49,7 @@ from perfbox.tables.compiled import (  # noqa: F401  (the choice, where it was f
     numba_available,
     set_kernel,
 )
-from perfbox.tables.grid_kernel import _cell
+from perfbox.tables.grid_kernel import _blend, _cell, _inside_one, _locate_one
 from perfbox.trim.balance import Unknown
 from perfbox.trim.solver import BatchSolution
 from perfbox.units import DEG
@@ -54,22 +59,31 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-_UNKNOWN_CODE = {Unknown.GAMMA: 0, Unknown.DVDT: 1, Unknown.THRUST: 2}
+_UNKNOWN_CODE = {Unknown.GAMMA: 0, Unknown.DVDT: 1, Unknown.THRUST: 2, Unknown.SPEEDBRAKE: 3}
 """The third unknowns the kernel solves for, by their code in the compiled functions."""
-
 
 
 def applies(problem: Problem) -> bool:
     """Whether the compiled kernel is in use and solves this problem.
 
-    It solves the clean aircraft (no configuration) of an :class:`AeroModel` with γ,
-    dV/dt or the thrust as the third unknown, at the baseline twist or with the winglet
-    terms of a :class:`WingletFit`, whose tail tables resolve into slices at δ_elev = 0.
+    It solves the trims of an :class:`AeroModel` whose tail tables resolve into slices
+    at δ_elev = 0, at the baseline twist or with the winglet terms of a
+    :class:`WingletFit`: clean (no configuration) with γ, dV/dt or the thrust as the
+    third unknown, or with the flaps, gear and speedbrakes of a
+    :class:`~perfbox.aircraft.configuration.ConfigurationSet` (increments over (setting,
+    α, M), (M) and (deflection, α, M)) with any of the four, the speedbrake deflection
+    included.
     """
     if kernel_name() != "numba":
         return False
     s = problem.s
-    if s.config is not None or s.unknown not in _UNKNOWN_CODE:
+    if s.unknown not in _UNKNOWN_CODE:
+        return False
+    if s.config is None:
+        if s.unknown is Unknown.SPEEDBRAKE:  # (numpy's Problem needs a configuration too)
+            return False
+    elif not isinstance(problem.configs, ConfigurationSet) or _config_tables(
+            problem.configs) is None:
         return False
     aero = problem.ac.aero
     if not isinstance(aero, AeroModel):
@@ -138,8 +152,63 @@ def _tables(aero: AeroModel) -> FloatArray | None:
     return packed
 
 
+ConfigTables = tuple[tuple[npt.NDArray[Any], ...], tuple[npt.NDArray[Any], ...]]
+
+_CONFIG_TABLES: weakref.WeakKeyDictionary[ConfigurationSet, ConfigTables | None] = (
+    weakref.WeakKeyDictionary())
+
+
+def _packed_arrays(found: grid_kernel.Packed) -> tuple[npt.NDArray[Any], ...]:
+    """The arrays of a :class:`~perfbox.tables.grid_kernel.Packed` group that the
+    compiled lookup reads, in the order of :func:`_increments`' ``config``."""
+    return (found.grids, found.starts, found.sizes, found.inv_h, found.strides,
+            found.offsets, found.stack)
+
+
+_BLANK_CONFIG: ConfigTables = (_packed_arrays(grid_kernel.Packed.blank(3)),
+                               _packed_arrays(grid_kernel.Packed.blank(3)))
+"""The placeholder of a clean problem's configuration tables (the same array types, so
+that the driver keeps one compiled signature)."""
+
+
+def _config_tables(configs: ConfigurationSet) -> ConfigTables | None:
+    """The flap and speedbrake groups of a configuration set as the compiled lookup reads
+    them (:func:`perfbox.tables.grid_kernel.packed`), in one pair: the flaps over
+    (setting, α, M), the speedbrakes over (deflection, α, M), each three tables ΔC_L,
+    ΔC_D, ΔC_M. None unless both have three axes and the gear's one (its increments are
+    looked up per point before the iteration, :func:`point_inputs`)."""
+    if configs in _CONFIG_TABLES:
+        return _CONFIG_TABLES[configs]
+    groups = (configs._flaps, configs._speedbrakes)
+    found: ConfigTables | None = None
+    if all(len(group.grids) == 3 and len(group.names) == 3 for group in groups) and len(
+            configs._gear.grids) == 1:
+        flaps, brakes = (_packed_arrays(grid_kernel.packed(group)) for group in groups)
+        found = (flaps, brakes)
+    _CONFIG_TABLES[configs] = found
+    return found
+
+
 # rows of the per-point inputs
-MACH, CG, WEIGHT, QS, QSC, MASS, KV1, KW, THRUST, GAMMA, MOMENT, INERTIA = range(12)
+(MACH, CG, WEIGHT, QS, QSC, MASS, KV1, KW, THRUST, GAMMA, MOMENT, INERTIA, FLAP, BRAKE,
+ GEAR, GEAR_CL, GEAR_CD, GEAR_CM, GEAR_IN) = range(19)
+
+
+def _gear_rows(configs: ConfigurationSet, mach: FloatArray, gear: npt.NDArray[np.bool_]
+               ) -> FloatArray:
+    """The gear increments ΔC_L, ΔC_D, ΔC_M about x_ref at each point's Mach (zeros with
+    the gear up) and whether the point is in the gear table's range or the gear up (1/0),
+    rows (4, n): as :meth:`ConfigurationSet._lookup` finds them, by the compiled lookup,
+    the Mach clipped to the table."""
+    n = mach.size
+    rows = np.zeros((4, n))
+    rows[3] = 1.0
+    if gear.any():
+        group = configs._gear
+        values, _ = grid_kernel.evaluate(group, [mach], [True], 0)
+        rows[:3] = np.where(gear, values, 0.0)
+        rows[3] = group._bounds([mach])[1] | ~gear
+    return rows
 
 
 def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -147,25 +216,48 @@ def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
 
     Returns
     -------
-    data : ndarray, shape (12, n)
-        The per-point inputs, rows :data:`MACH` ... :data:`INERTIA`.
-    constants : ndarray, shape (7,)
-        φ_T [rad], d_T [m], k, k_x, k_z [-], i_t [rad], x_ref [% MAC].
+    data : ndarray, shape (19, n)
+        The per-point inputs, rows :data:`MACH` ... :data:`GEAR_IN`: those of the clean
+        trim, then the configuration's flap setting and speedbrake deflection [rad] and
+        whether the gear is down (1/0), and the gear's increments (:func:`_gear_rows`);
+        zeros (ones for :data:`GEAR_IN`) for a clean problem.
+    constants : ndarray, shape (9,)
+        φ_T [rad], d_T [m], k, k_x, k_z [-], i_t [rad], x_ref [% MAC], the configuration
+        tables' moment reference [% MAC] and the largest deflection the speedbrake table
+        is looked up at [rad] (beyond it the increments continue linearly, as
+        :meth:`ConfigurationSet._lookup` continues them).
     tables : ndarray
         The tables of :func:`_tables`.
     """
     s = problem.s
+    n = s.size
     aero = problem.ac.aero
     tables = _tables(aero)
     assert tables is not None
-    zeros = np.zeros(s.size)
-    data = np.stack([s.mach, s.cg_pct_mac, problem.weight, problem.qs, problem.qsc, s.mass,
-                     problem.kv1, s.wind_factor, s.thrust, s.gamma,
-                     zeros if problem.moment is None else problem.moment,
-                     zeros if problem.inertia is None else problem.inertia]).astype(float)
+    data = np.zeros((19, n))
+    for row, values in enumerate((s.mach, s.cg_pct_mac, problem.weight, problem.qs,
+                                  problem.qsc, s.mass, problem.kv1, s.wind_factor, s.thrust,
+                                  s.gamma, problem.moment, problem.inertia)):
+        if values is not None:
+            data[row] = values
     af = aero.airframe
+    x_ref_config = sb_top = 0.0
+    configs = problem.configs
+    if s.config is None:
+        data[GEAR_IN] = 1.0
+    else:
+        assert isinstance(configs, ConfigurationSet)
+        cfg = s.config
+        data[FLAP] = np.broadcast_to(cfg.flap_deg, (n,)) * DEG
+        data[BRAKE] = np.broadcast_to(cfg.speedbrake_deg, (n,)) * DEG
+        gear = np.broadcast_to(cfg.gear_down, (n,))
+        data[GEAR] = gear
+        data[GEAR_CL:] = _gear_rows(configs, np.asarray(s.mach, dtype=float), gear)
+        x_ref_config = configs.x_ref_pct_mac
+        sb_top = configs._sb_top * (1.0 - 1e-12)
     constants = np.array([problem.phi, problem.d_t, aero._k, aero._kx, aero._kz,
-                          aero._incidence, af.x_ref_pct_mac], dtype=float)
+                          aero._incidence, af.x_ref_pct_mac, x_ref_config, sb_top],
+                         dtype=float)
     return data, constants, tables
 
 
@@ -204,11 +296,18 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
         if terms.nan is not None:  # NaN terms give NaN increments, as delta_at's mask
             g[:, :, np.broadcast_to(terms.nan, (n,))] = np.nan
         alpha_range, twist = aero.winglet.alpha_range_deg, True
+    config = _BLANK_CONFIG
+    if s.config is not None:
+        assert isinstance(problem.configs, ConfigurationSet)
+        found = _config_tables(problem.configs)
+        assert found is not None
+        config = found
     solve = _compiled()
     x, residual, converged, iterations, in_range = solve(
         np.ascontiguousarray(x0, dtype=float), data, _UNKNOWN_CODE[s.unknown],
         np.ascontiguousarray(max_step, dtype=float), float(tol), int(max_iter), constants,
-        tables, twist, g, float(alpha_range[0]), float(alpha_range[1]))
+        tables, twist, g, float(alpha_range[0]), float(alpha_range[1]),
+        s.config is not None, config)
     problem.in_range[:] = in_range
     return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
 
@@ -216,12 +315,15 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
 _COMPILED: list[str] = []  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
-           "_winglet", "_table_values", "_angles", "_combined", "_coefficients", "_state",
-           "_residual", "_residual_jacobian")
+           "_winglet", "_table_values", "_angles", "_combined",
+           "_coefficients", "_state", "_residual", "_residual_jacobian")
 """Inlined by numba into their callers: a compiled call that passes arrays counts their
 references (atomic operations), which costs more than most of these functions
 themselves. The driver evaluates the residuals at one place, and the lookups of a
-kind of table are one loop, so that each is compiled once."""
+kind of table are one loop, so that each is compiled once. :func:`_increments` (the
+configuration's lookups, called only for a configured problem) stays a call: inlined it
+would add some 3 s more to the first compile (measured: 18 s against 21 s, the clean
+kernel alone 16 s) for 20-30 % less time in the configured iterations."""
 
 
 def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -232,12 +334,14 @@ def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
 
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once
-    (:func:`perfbox.tables.compiled.jit_functions`), with the table kernel's cell search."""
+    (:func:`perfbox.tables.compiled.jit_functions`), with the table kernel's cell search,
+    bounds test and multilinear blend."""
     global _driver
     if _driver is None:
         grid_kernel._compiled()
-        compiled.jit_functions(globals(), _COMPILED, _INLINE,
-                               imported={"_cell": grid_kernel._cell})
+        compiled.jit_functions(globals(), _COMPILED, _INLINE, imported={
+            name: getattr(grid_kernel, name)
+            for name in ("_cell", "_locate_one", "_inside_one", "_blend")})
         _driver = globals()["_newton_points"]
     return _driver
 
@@ -503,6 +607,100 @@ def _coefficients(tables: FloatArray, constants: FloatArray, twist: bool, g: Flo
 
 
 @_per_point
+def _increments(config: Any, work: Any, data: FloatArray, k: int, unknown: int, u: float,
+                alpha: float, constants: FloatArray) -> tuple[Any, ...]:
+    """The configuration's increments at one point, moment about the CG, and their slopes,
+    as :meth:`perfbox.aircraft.configuration.ConfigurationSet.coefficient_increments`
+    (``policy="clip"``) forms them, term by term.
+
+    The flaps' increments (looked up where the setting is not 0), the gear's (down), the
+    speedbrakes' (where the deflection is not 0: the trim's unknown ``u`` when
+    ``unknown`` is 3, else the configuration's) at the deflection held within the table
+    and continued linearly beyond it along their deflection slope; with the speedbrake
+    unknown at 0, their deflection slopes alone. The table lookups are those of
+    :mod:`perfbox.tables.grid_kernel` (the cell, the fractions, the blend).
+
+    Parameters
+    ----------
+    config : tuple
+        The flap and speedbrake groups (:func:`_config_tables`).
+    work : tuple of ndarray
+        Room for one point's lookup: its coordinates (3,), the clip flags (3,, all
+        True), fractions (3,), 1/Δx (3,), cell corners (8,) and slopes (2, 8).
+    data : ndarray, shape (19, n)
+        The per-point inputs (:func:`point_inputs`).
+    k : int
+        The point.
+    unknown : int
+        The third unknown's code (3: the speedbrake deflection ``u`` [rad]).
+    alpha : float
+        Angle of attack [rad].
+    constants : ndarray
+        As :func:`point_inputs`.
+
+    Returns
+    -------
+    tuple
+        ΔC_L, ΔC_D, ΔC_M,cg, their α derivatives, their speedbrake derivatives [1/rad],
+        and whether every table looked up was evaluated in its range.
+    """
+    x, clip, frac, inv_dx, v, grad = work
+    sb = u if unknown == 3 else data[BRAKE, k]
+    top = constants[8]
+    held = 0.0 if sb < 0.0 else sb  # (NaN stays NaN)
+    held = top if held > top else held
+    beyond = sb - held
+    cl = cd = cm = 0.0
+    a_cl = a_cd = a_cm = 0.0
+    s_cl = s_cd = s_cm = 0.0
+    inside = True
+    # one loop over the two groups of 3-D tables, so that the lookup is compiled once
+    for group in range(2):
+        if group == 1 and data[GEAR, k] != 0.0:
+            cl, cd, cm = cl + data[GEAR_CL, k], cd + data[GEAR_CD, k], cm + data[GEAR_CM, k]
+            inside = inside and data[GEAR_IN, k] != 0.0
+        setting = data[FLAP, k] if group == 0 else sb
+        added = setting != 0.0
+        if not (added or (group == 1 and unknown == 3)):
+            continue
+        grids, starts, sizes, inv_h, strides, offsets, stack = config[group]
+        x[0] = setting if group == 0 else held
+        x[1] = alpha
+        x[2] = data[MACH, k]
+        if added:
+            inside = inside and _inside_one(x, grids, starts, sizes)
+        base = _locate_one(x, clip, grids, starts, sizes, inv_h, strides, frac, inv_dx)
+        for t in range(3):
+            for c in range(offsets.size):
+                v[c] = stack[t, base + offsets[c]]
+            value = _blend(v, frac, inv_dx, grad, 2)
+            d_setting, d_alpha = grad[0, 0], grad[1, 0]
+            if added:
+                if t == 0:
+                    cl, a_cl = cl + value, a_cl + d_alpha
+                elif t == 1:
+                    cd, a_cd = cd + value, a_cd + d_alpha
+                else:
+                    cm, a_cm = cm + value, a_cm + d_alpha
+            if group == 1:
+                if t == 0:
+                    s_cl = s_cl + d_setting
+                    cl = cl + d_setting * beyond if added else cl
+                elif t == 1:
+                    s_cd = s_cd + d_setting
+                    cd = cd + d_setting * beyond if added else cd
+                else:
+                    s_cm = s_cm + d_setting
+                    cm = cm + d_setting * beyond if added else cm
+    dx = (data[CG, k] - constants[7]) / 100.0
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    cm_cg = cm + dx * (cl * ca + cd * sa)
+    a_cm_cg = a_cm + dx * (a_cl * ca - cl * sa + a_cd * sa + cd * ca)
+    s_cm_cg = s_cm + dx * (s_cl * ca + s_cd * sa)
+    return cl, cd, cm_cg, a_cl, a_cd, a_cm_cg, s_cl, s_cd, s_cm_cg, inside
+
+
+@_per_point
 def _state(alpha: float, u: float, data: FloatArray, k: int, unknown: int,
            constants: FloatArray) -> tuple[Any, ...]:
     """The terms of the trim equations at one point that do not depend on the
@@ -524,7 +722,7 @@ def _state(alpha: float, u: float, data: FloatArray, k: int, unknown: int,
         moment = thrust * constants[1] / qsc
     elif unknown == 0:
         gamma = u
-    else:
+    elif unknown == 1:
         inertia = mass * u
     ta = alpha + constants[0]
     cos_ta, sin_ta = math.cos(ta), math.sin(ta)
@@ -549,24 +747,29 @@ def _residual(state: tuple[Any, ...], w: float, qs: float, cl: float, cd: float,
 @_per_point
 def _residual_jacobian(alpha: float, dstab: float, u: float, data: FloatArray, k: int,
                        unknown: int, constants: FloatArray, tables: FloatArray, twist: bool,
-                       g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float
-                       ) -> tuple[Any, ...]:
+                       g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float,
+                       configured: bool, increments: tuple[Any, ...]) -> tuple[Any, ...]:
     """Scaled residuals and Jacobian of the trim equations at one point.
 
     As :meth:`perfbox.trim.balance.Problem.evaluate`: (1) and (2) scaled by the weight,
-    (3) the moment coefficient.
+    (3) the moment coefficient; with a configuration its increments added to the clean
+    coefficients (:func:`_increments`).
 
     Parameters
     ----------
     alpha, dstab : float
         Angle of attack and stabiliser angle [rad].
     u : float
-        The third unknown: γ [rad], dV/dt [m/s^2] or the thrust [N], by ``unknown``
-        0, 1, 2.
-    data : ndarray, shape (12, n)
-        The per-point inputs, rows :data:`MACH` ... :data:`INERTIA`.
+        The third unknown: γ [rad], dV/dt [m/s^2], the thrust [N] or the speedbrake
+        deflection [rad], by ``unknown`` 0, 1, 2, 3.
+    data : ndarray, shape (19, n)
+        The per-point inputs, rows :data:`MACH` ... :data:`GEAR_IN`.
     k : int
         The point.
+    configured : bool
+        Whether the problem has a configuration.
+    increments : tuple
+        Its increments at the point (:func:`_increments`; unused without one).
 
     Other parameters are those of :func:`_coefficients`.
 
@@ -581,6 +784,11 @@ def _residual_jacobian(alpha: float, dstab: float, u: float, data: FloatArray, k
     (cl, cd, cm, dcl_da, dcd_da, dcm_da, dcl_ds, dcd_ds, dcm_ds,
      in_range) = _coefficients(tables, constants, twist, g, alpha_lo_deg, alpha_hi_deg, k,
                                alpha, dstab, data[MACH, k], data[CG, k])
+    i_cl, i_cd, i_cm, a_cl, a_cd, a_cm, sb_cl, sb_cd, sb_cm, inside = increments
+    if configured:
+        cl, cd, cm = cl + i_cl, cd + i_cd, cm + i_cm
+        dcl_da, dcd_da, dcm_da = dcl_da + a_cl, dcd_da + a_cd, dcm_da + a_cm
+        in_range = in_range and inside
     w, qs, qsc, mass = data[WEIGHT, k], data[QS, k], data[QSC, k], data[MASS, k]
     kv1, kw = data[KV1, k], data[KW, k]
     state = _state(alpha, u, data, k, unknown, constants)
@@ -595,6 +803,8 @@ def _residual_jacobian(alpha: float, dstab: float, u: float, data: FloatArray, k
         third = (-cos_g * kv1 - kw * (cos_g * cos_g - sin_g * sin_g), sin_g, 0.0)
     elif unknown == 1:
         third = (-mass / w, 0.0, 0.0)
+    elif unknown == 3:
+        third = (-qs * sb_cd / w, qs * sb_cl / w, sb_cm)
     else:
         third = (cos_ta / w, sin_ta / w, -d_t / qsc)
     jacobian = ((row1[0], row1[1], third[0]), (row2[0], row2[1], third[1]),
@@ -631,15 +841,15 @@ def _newton_step(jac: Any, r: tuple[float, float, float]) -> tuple[float, float,
 @_per_point
 def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: FloatArray,
                    tol: float, max_iter: int, constants: FloatArray, tables: FloatArray,
-                   twist: bool, g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float
-                   ) -> tuple[Any, ...]:
+                   twist: bool, g: FloatArray, alpha_lo_deg: float, alpha_hi_deg: float,
+                   configured: bool, config: Any) -> tuple[Any, ...]:
     """The damped Newton iteration of :func:`perfbox.trim.solver.newton_batch`, point by point.
 
     Parameters
     ----------
     x0 : ndarray, shape (3, n)
         Initial unknowns.
-    data, unknown, constants, tables, twist, g, alpha_lo_deg, alpha_hi_deg
+    data, unknown, constants, tables, twist, g, alpha_lo_deg, alpha_hi_deg, configured, config
         As :func:`_residual_jacobian`.
     max_step : ndarray, shape (3,)
         Largest change of each unknown in one iteration (the whole step is scaled).
@@ -663,6 +873,9 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
     iterations = np.zeros(n, dtype=np.int64)
     in_range = np.zeros(n, dtype=np.bool_)
     limit0, limit1, limit2 = max_step[0], max_step[1], max_step[2]
+    work = (np.empty(3), np.ones(3, dtype=np.bool_), np.empty(3), np.empty(3), np.empty(8),
+            np.empty((2, 8)))  # one point's configuration lookup (_increments)
+    none = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True)  # (a clean problem's)
     for k in range(n):
         # One evaluation site (the functions it calls are compiled into it once): the
         # start, then each trial point, accepted when its largest residual is smaller or
@@ -675,9 +888,13 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
         done = False
         count = 0
         while True:
+            increments = none
+            if configured:
+                increments = _increments(config, work, data, k, unknown, trial[2], trial[0],
+                                         constants)
             r_new, jac_new, inside_new = _residual_jacobian(
                 trial[0], trial[1], trial[2], data, k, unknown, constants, tables, twist, g,
-                alpha_lo_deg, alpha_hi_deg)
+                alpha_lo_deg, alpha_hi_deg, configured, increments)
             new_max = _max_abs(r_new)
             if halvings in (0, 1, 2, 3) and not new_max < r_max:
                 halvings += 1  # no better: halve the step
