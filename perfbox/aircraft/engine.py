@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.aircraft import aviation
+from perfbox.aircraft import aviation, engine_kernel
 from perfbox.aircraft.airframe import EngineSpec
 from perfbox.errors import EnvelopeError, PerfboxError, TableError
-from perfbox.tables import POLICIES, Policy, Table
+from perfbox.tables import POLICIES, Policy, Table, compiled
 from perfbox.tables.grid import GridGroup
 from perfbox.units import FT
 
@@ -367,6 +367,14 @@ class EngineModel:
         shape = np.broadcast_shapes(
             *(np.shape(x) for x in (altitude, mach, isa_dev)), thrust_arr.shape
         )
+        if compiled.kernel_name() == "numba" and policy in POLICIES:
+            # the same steps point by point (bit for bit); a raise goes to numpy's message
+            n1_c, outside = engine_kernel.n1_for_thrust(self, altitude, mach, isa_dev,
+                                                        thrust_arr, shape)
+            if policy != "raise" or not outside.any():
+                if policy == "nan":
+                    n1_c[outside] = np.nan
+                return n1_c.reshape(shape)[()]
         rows, weights, inside, _ = self._cells(
             np.broadcast_to(altitude, shape), np.broadcast_to(mach, shape),
             np.broadcast_to(isa_dev, shape), policy,

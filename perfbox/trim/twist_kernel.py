@@ -31,6 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox.aircraft import engine_kernel
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet.correction import WingletFit
@@ -125,19 +126,14 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
 
 
 class _Engine:
-    """The engine tables a level-flight candidate needs: the thrust table's (h, M, ΔISA)
-    grids, N1 nodes and values (the exact N1 inverse of
-    :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust`), and the packed fuel-flow
-    table (:mod:`perfbox.tables.grid_kernel`)."""
+    """The engine tables a level-flight candidate needs: the packed thrust table (the
+    exact N1 inverse of :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust`,
+    :class:`~perfbox.aircraft.engine_kernel.ThrustPack`) and the packed fuel-flow table
+    (:mod:`perfbox.tables.grid_kernel`)."""
 
-    def __init__(self, count: float, thrust_grids: list[FloatArray], n1_nodes: FloatArray,
-                 thrust_values: FloatArray, fuel: Any) -> None:
+    def __init__(self, count: float, thrust: engine_kernel.ThrustPack, fuel: Any) -> None:
         self.count = float(count)
-        self.grids = np.ascontiguousarray(np.concatenate(thrust_grids), dtype=float)
-        self.sizes = np.array([g.size for g in thrust_grids], dtype=np.intp)
-        # (copies: writable like the placeholder's, so that one compiled signature serves)
-        self.n1 = np.array(n1_nodes, dtype=float)
-        self.values = np.array(thrust_values.reshape(-1), dtype=float)
+        self.thrust = thrust
         self.fuel = fuel
 
     @classmethod
@@ -145,11 +141,9 @@ class _Engine:
         found = _ENGINES.get(aircraft.engine)
         if found is None:
             eng = aircraft.engine
-            thrust = eng._thrust
-            group = eng._single["fuel_flow"]
             found = _ENGINES[eng] = cls(aircraft.engine_spec.count,
-                                       [np.asarray(g, dtype=float) for g in thrust.grids[:3]],
-                                       eng._n1_nodes, thrust.values, grid_kernel.packed(group))
+                                        engine_kernel.ThrustPack.of(eng),
+                                        grid_kernel.packed(eng._single["fuel_flow"]))
         return found
 
     @classmethod
@@ -157,14 +151,14 @@ class _Engine:
         return _EMPTY
 
     def arrays(self) -> tuple[Any, ...]:
-        f = self.fuel
-        return (self.count, self.grids, self.sizes, self.n1, self.values, f.grids, f.starts,
+        f, t = self.fuel, self.thrust
+        return (self.count, t.grids, t.sizes, t.n1, t.values, f.grids, f.starts,
                 f.sizes, f.inv_h, f.strides, f.offsets, f.stack)
 
 
 _ENGINES: weakref.WeakKeyDictionary[Any, _Engine] = weakref.WeakKeyDictionary()
-_EMPTY = _Engine(1.0, [np.zeros(2)] * 3, np.zeros(2), np.zeros(16),
-                 grid_kernel.Packed.blank(4))
+_EMPTY = _Engine(1.0, engine_kernel.ThrustPack([np.zeros(2)] * 3, np.zeros(2),
+                                                np.zeros(16)), grid_kernel.Packed.blank(4))
 
 
 # ------------------------------------------------------------------ compiling
@@ -173,8 +167,10 @@ _driver: Callable[..., Any] | None = None
 _INLINE = ("_vertex", "_objective", "_candidate")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
                 "_newton_step")
-_FROM_GRID = ("_cell", "_locate_one", "_blend")
+_FROM_GRID = ("_locate_one", "_blend")
 """The table kernel's functions the level-flight candidates call."""
+_FROM_ENGINE = ("_thrust_nodes", "_n1_in_nodes")
+"""The N1 kernel's functions they call (:mod:`perfbox.aircraft.engine_kernel`)."""
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 
 
@@ -189,8 +185,10 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         kernel._compiled()
+        engine_kernel._compiled()
         imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
         imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
+        imported.update({name: getattr(engine_kernel, name) for name in _FROM_ENGINE})
         compiled.jit_functions(globals(), _COMPILED, _INLINE, imported=imported)
         _driver = globals()["_search_points"]
     return _driver
@@ -200,7 +198,8 @@ def _compiled() -> Callable[..., Any]:
 _table_values, _winglet = kernel._table_values, kernel._winglet
 _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
-_cell, _locate_one, _blend = grid_kernel._cell, grid_kernel._locate_one, grid_kernel._blend
+_locate_one, _blend = grid_kernel._locate_one, grid_kernel._blend
+_thrust_nodes, _n1_in_nodes = engine_kernel._thrust_nodes, engine_kernel._n1_in_nodes
 
 
 # ------------------------------------------------------------------ per point
@@ -290,38 +289,6 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
 
 
 @_per_point
-def _thrust_nodes(altitude: float, mach: float, isa_dev: float, grids: FloatArray,
-                  sizes: IntArray, values: FloatArray, n_n1: int, out: FloatArray) -> None:
-    """The thrust per engine at every N1 node at one (h, M, ΔISA) into ``out``, as
-    ``EngineModel._cells`` and ``_at_column`` form it: the 8 corners' weights, the
-    product of (f or 1 − f) along h, M, ΔISA, and their sum in corner order."""
-    index = np.empty(3, dtype=np.intp)
-    frac = np.empty(3)
-    start = 0
-    for a in range(3):
-        size = sizes[a]
-        x = altitude if a == 0 else (mach if a == 1 else isa_dev)
-        lo, hi = grids[start], grids[start + size - 1]
-        x = lo if x < lo else (hi if x > hi else x)  # NaN stays NaN
-        i = _cell(grids, start, size, 0.0, x)
-        index[a] = i
-        frac[a] = (x - grids[start + i]) / (grids[start + i + 1] - grids[start + i])
-        start += size
-    strides = (sizes[1] * sizes[2] * n_n1, sizes[2] * n_n1, n_n1)
-    for col in range(n_n1):
-        total = 0.0
-        for corner in range(8):
-            offset = 0
-            weight = 1.0
-            for a in range(3):
-                bit = (corner >> (2 - a)) & 1
-                offset += (index[a] + bit) * strides[a]
-                weight = weight * (frac[a] if bit else 1.0 - frac[a])
-            total += weight * values[offset + col]
-        out[col] = total
-
-
-@_per_point
 def _fuel_flow_at(thrust: float, thrust_nodes: FloatArray, n1_nodes: FloatArray,
                   fuel_at: FloatArray, fuel_clip: npt.NDArray[np.bool_], f_grids: FloatArray,
                   f_starts: IntArray, f_sizes: IntArray, f_inv_h: FloatArray,
@@ -331,19 +298,7 @@ def _fuel_flow_at(thrust: float, thrust_nodes: FloatArray, n1_nodes: FloatArray,
     bisection of ``EngineModel.n1_for_thrust`` (``policy="clip"``) over the point's
     ``thrust_nodes``, then the fuel-flow table at (h, M, ΔISA, N1) (``fuel_at`` holds
     the point's h, M, ΔISA and receives the N1)."""
-    top = n1_nodes.size - 1
-    low, high = thrust_nodes[0], thrust_nodes[top]
-    fc = min(max(thrust, low), high) if thrust == thrust else thrust
-    lo, hi = 0, top
-    f_lo, f_hi = low, high
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        f_mid = thrust_nodes[mid]
-        if f_mid <= fc:
-            lo, f_lo = mid, f_mid
-        else:
-            hi, f_hi = mid, f_mid
-    fuel_at[3] = n1_nodes[lo] + (fc - f_lo) / (f_hi - f_lo) * (n1_nodes[hi] - n1_nodes[lo])
+    fuel_at[3] = _n1_in_nodes(thrust, thrust_nodes, n1_nodes)
     d = fuel_at.size
     frac, inv_dx = scratch[:d], scratch[d:2 * d]
     corners = f_offsets.size

@@ -1,0 +1,197 @@
+"""The N1 that gives a thrust, compiled point by point (the optional ``fast`` extra, numba).
+
+:meth:`perfbox.aircraft.engine.EngineModel.n1_for_thrust` inverts the thrust table
+exactly: at each point it interpolates the thrust at every N1 node over (h, M, ΔISA),
+then bisects the N1 columns for the cell that holds the thrust and interpolates in it.
+In numpy that is a few dozen array operations per call, which for the few points of a
+level-flight sweep cost far more than the arithmetic. This module does the same steps
+one point at a time in code that numba compiles, in numpy's order of operations, so
+that its N1 are those of numpy bit for bit. The twist search
+(:mod:`perfbox.trim.twist_kernel`) calls the same functions for each level-flight
+candidate's fuel flow.
+
+Which path runs is the process-wide choice of :mod:`perfbox.tables.compiled`.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox.tables import compiled, grid_kernel
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+
+class ThrustPack:
+    """The thrust table as the compiled functions read it: its (h, M, ΔISA) grids one
+    after the other [SI] and their sizes, its N1 nodes [%] and its values [N], flat
+    (writable copies, so that one compiled signature serves every caller)."""
+
+    def __init__(self, grids: list[FloatArray], n1_nodes: FloatArray,
+                 values: FloatArray) -> None:
+        self.grids = np.array(np.concatenate(grids), dtype=float)
+        self.sizes = np.array([g.size for g in grids], dtype=np.intp)
+        self.n1 = np.array(n1_nodes, dtype=float)
+        self.values = np.array(np.reshape(values, -1), dtype=float)
+
+    @classmethod
+    def of(cls, engine: Any) -> ThrustPack:
+        """The thrust table of an :class:`~perfbox.aircraft.engine.EngineModel`, packed
+        once per engine model."""
+        found = _PACKS.get(engine)
+        if found is None:
+            table = engine._thrust
+            found = _PACKS[engine] = cls([np.asarray(g, dtype=float) for g in table.grids[:3]],
+                                         engine._n1_nodes, table.values)
+        return found
+
+
+_PACKS: weakref.WeakKeyDictionary[Any, ThrustPack] = weakref.WeakKeyDictionary()
+
+
+def _flat(x: Any, shape: tuple[int, ...], n: int) -> FloatArray:
+    """A writable contiguous float array of the ``n`` points of ``shape``."""
+    a = np.asarray(x, dtype=float)
+    if a.shape == shape and a.flags.writeable and a.flags.c_contiguous:
+        return a.reshape(n)
+    return np.array(np.broadcast_to(a, shape), dtype=float).reshape(n)
+
+
+def n1_for_thrust(engine: Any, altitude: Any, mach: Any, isa_dev: Any, thrust: Any,
+                  shape: tuple[int, ...]) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """N1 [%] giving a thrust per engine [N], compiled, flat over the points of the
+    arguments' broadcast ``shape``.
+
+    The steps of :meth:`~perfbox.aircraft.engine.EngineModel.n1_for_thrust` under
+    ``policy="clip"``: (h, M, ΔISA) clipped to the table, the thrust clipped to the
+    point's range.
+
+    Returns
+    -------
+    n1 : ndarray, shape (n,)
+        N1 [%].
+    outside : ndarray of bool, shape (n,)
+        Where (h, M, ΔISA) lie outside the table's range (by more than 1e-9 of a span)
+        or the thrust outside the point's range (its thrust at the lowest and the
+        highest N1 node), NaN included: the points ``n1_for_thrust`` refuses under
+        ``policy="raise"`` and makes NaN under ``"nan"``.
+    """
+    pack = ThrustPack.of(engine)
+    n = math.prod(shape)
+    return _compiled()(_flat(altitude, shape, n), _flat(mach, shape, n),
+                       _flat(isa_dev, shape, n), _flat(thrust, shape, n), pack.grids,
+                       pack.sizes, pack.n1, pack.values)
+
+
+# ------------------------------------------------------------------ compiling
+_COMPILED: list[str] = []
+_driver: Callable[..., Any] | None = None
+_INLINE = ("_thrust_nodes", "_n1_in_nodes")
+_FROM_GRID = ("_cell",)
+"""The table kernel's functions these call."""
+
+
+def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
+    _COMPILED.append(func.__name__)
+    return func
+
+
+def _compiled() -> Callable[..., Any]:
+    """The compiled :func:`_n1_points`, compiled (or loaded from numba's cache) once."""
+    global _driver
+    if _driver is None:
+        grid_kernel._compiled()
+        compiled.jit_functions(globals(), _COMPILED, _INLINE,
+                               imported={name: getattr(grid_kernel, name)
+                                         for name in _FROM_GRID})
+        _driver = globals()["_n1_points"]
+    return _driver
+
+
+_cell = grid_kernel._cell  # the plain function until _compiled
+
+
+# ------------------------------------------------------------------ per point
+@_per_point
+def _thrust_nodes(altitude: float, mach: float, isa_dev: float, grids: FloatArray,
+                  sizes: IntArray, values: FloatArray, n_n1: int, out: FloatArray) -> bool:
+    """The thrust per engine at every N1 node at one (h, M, ΔISA) into ``out``, as
+    ``EngineModel._cells`` and ``_at_column`` form it: the 8 corners' weights, the
+    product of (f or 1 − f) along h, M, ΔISA, and their sum in corner order.
+
+    Returns whether the point lies in the grids' range (within 1e-9 of each span;
+    False for NaN)."""
+    index = np.empty(3, dtype=np.intp)
+    frac = np.empty(3)
+    start = 0
+    inside = True
+    for a in range(3):
+        size = sizes[a]
+        x = altitude if a == 0 else (mach if a == 1 else isa_dev)
+        lo, hi = grids[start], grids[start + size - 1]
+        tol = 1e-9 * (hi - lo)
+        inside = inside and (x >= lo - tol) and (x <= hi + tol)
+        x = lo if x < lo else (hi if x > hi else x)  # NaN stays NaN
+        i = _cell(grids, start, size, 0.0, x)
+        index[a] = i
+        frac[a] = (x - grids[start + i]) / (grids[start + i + 1] - grids[start + i])
+        start += size
+    strides = (sizes[1] * sizes[2] * n_n1, sizes[2] * n_n1, n_n1)
+    for col in range(n_n1):
+        total = 0.0
+        for corner in range(8):
+            offset = 0
+            weight = 1.0
+            for a in range(3):
+                bit = (corner >> (2 - a)) & 1
+                offset += (index[a] + bit) * strides[a]
+                weight = weight * (frac[a] if bit else 1.0 - frac[a])
+            total += weight * values[offset + col]
+        out[col] = total
+    return inside
+
+
+@_per_point
+def _n1_in_nodes(thrust: float, thrust_nodes: FloatArray, n1_nodes: FloatArray) -> float:
+    """The N1 [%] of a thrust per engine [N] among one point's ``thrust_nodes`` (the
+    bisection of ``EngineModel.n1_for_thrust`` under ``policy="clip"``: the thrust
+    clipped to the nodes' range, the bracketing cell halved to one, linear in it)."""
+    top = n1_nodes.size - 1
+    low, high = thrust_nodes[0], thrust_nodes[top]
+    fc = min(max(thrust, low), high) if thrust == thrust else thrust
+    lo, hi = 0, top
+    f_lo, f_hi = low, high
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        f_mid = thrust_nodes[mid]
+        if f_mid <= fc:
+            lo, f_lo = mid, f_mid
+        else:
+            hi, f_hi = mid, f_mid
+    return n1_nodes[lo] + (fc - f_lo) / (f_hi - f_lo) * (n1_nodes[hi] - n1_nodes[lo])
+
+
+@_per_point
+def _n1_points(altitude: FloatArray, mach: FloatArray, isa_dev: FloatArray,
+               thrust: FloatArray, grids: FloatArray, sizes: IntArray, n1_nodes: FloatArray,
+               values: FloatArray) -> tuple[Any, ...]:
+    """:func:`n1_for_thrust` point by point (the arrays of :class:`ThrustPack`)."""
+    n = altitude.size
+    n1 = np.empty(n)
+    outside = np.empty(n, dtype=np.bool_)
+    nodes = np.empty(n1_nodes.size)
+    top = n1_nodes.size - 1
+    for k in range(n):
+        inside = _thrust_nodes(altitude[k], mach[k], isa_dev[k], grids, sizes, values,
+                               n1_nodes.size, nodes)
+        f = thrust[k]
+        outside[k] = not (inside and f >= nodes[0] and f <= nodes[top])
+        n1[k] = _n1_in_nodes(f, nodes, n1_nodes)
+    return n1, outside

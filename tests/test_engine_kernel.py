@@ -1,0 +1,97 @@
+"""The compiled N1 inverse (perfbox.aircraft.engine_kernel) against EngineModel's numpy one.
+
+``EngineModel.n1_for_thrust`` under ``set_kernel("numpy")`` is the reference. The
+compiled path finds the same (h, M, ΔISA) cells, forms the same corner weights and
+sums, bisects the same N1 columns and interpolates in the same order, so its N1 must
+equal numpy's bit for bit (NaN where numpy has NaN), under every policy, and a refused
+point must raise numpy's error with its message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import perfbox
+from perfbox.errors import EnvelopeError, TableError
+from perfbox.tables import compiled
+
+pytest.importorskip("numba")
+pytestmark = pytest.mark.usefixtures("kernel_choice")
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return perfbox.load_aircraft("crj700").engine
+
+
+def _both(func):
+    out = []
+    for name in ("numpy", "numba"):
+        compiled.set_kernel(name)
+        out.append(func())
+    return out
+
+
+def _points(engine, n: int, seed: int, outside: bool):
+    """Random points over the thrust table's (h, M, ΔISA) range (beyond it by 10 % of
+    each span when ``outside``) and thrusts over the engine's range at each."""
+    rng = np.random.default_rng(seed)
+    spans = (engine.altitude_range_m, engine.mach_range, engine.isa_dev_range_K)
+    widen = 0.1 if outside else 0.0
+    h, m, d = (rng.uniform(lo - widen * (hi - lo), hi + widen * (hi - lo), n)
+               for lo, hi in spans)
+    compiled.set_kernel("numpy")
+    low, high = engine.thrust_limits(np.clip(h, *spans[0]), np.clip(m, *spans[1]),
+                                     np.clip(d, *spans[2]))
+    margin = 0.1 * (high - low) if outside else 0.0
+    f = rng.uniform(low - margin, high + margin)
+    return h, m, d, f
+
+
+@pytest.mark.parametrize("policy", ["clip", "nan"])
+@pytest.mark.parametrize("outside", [False, True])
+def test_n1_equals_numpy_bit_for_bit(engine, policy, outside):
+    h, m, d, f = _points(engine, 3000, seed=3, outside=outside)
+    if outside:
+        h[:3] = np.nan
+        f[3:6] = np.nan
+    ref, got = _both(lambda: engine.n1_for_thrust(h, m, d, f, policy=policy))
+    assert np.array_equal(ref, got, equal_nan=True)
+    # the case is not vacuous: out-of-range points exist and, under "nan", are NaN
+    assert np.isnan(ref).any() == (outside and policy == "nan" or outside)
+
+
+def test_n1_on_the_nodes_and_broadcast(engine):
+    """At the table's own nodes (cell boundaries, N1 node thrusts) and with broadcast
+    arguments (a scalar thrust against a column of Mach numbers)."""
+    alt = np.asarray(engine._thrust.grids[0])
+    mach = np.asarray(engine._thrust.grids[1])
+    compiled.set_kernel("numpy")
+    nodes, _ = engine.thrust_at_n1_nodes(alt[1], mach[1], 0.0)
+    ref, got = _both(lambda: engine.n1_for_thrust(alt[1], mach[1], 0.0, nodes[0],
+                                                  policy="clip"))
+    assert np.array_equal(ref, got)
+    np.testing.assert_allclose(got, engine._n1_nodes, rtol=0, atol=1e-9)  # the inverse
+    ref, got = _both(lambda: engine.n1_for_thrust(9000.0, mach[:, None], 0.0, 20000.0,
+                                                  policy="clip"))
+    assert got.shape == (mach.size, 1) and np.array_equal(ref, got)
+    ref, got = _both(lambda: engine.n1_for_thrust(9000.0, 0.78, 0.0, 20000.0, policy="clip"))
+    assert np.ndim(got) == 0 and ref == got
+
+
+def test_refusals_raise_numpys_errors(engine):
+    lo, hi = engine.altitude_range_m
+    messages = []
+    for name in ("numpy", "numba"):
+        compiled.set_kernel(name)
+        with pytest.raises(TableError) as err:
+            engine.n1_for_thrust(np.array([5000.0, hi + 500.0]), 0.5, 0.0, 20000.0)
+        messages.append(str(err.value))
+        with pytest.raises(EnvelopeError, match="outside the engine's range") as err:
+            engine.n1_for_thrust(9000.0, 0.78, 0.0, 1e7)
+        messages.append(str(err.value))
+    assert messages[:2] == messages[2:]
+    # in range, "raise" returns the compiled N1, equal to numpy's
+    ref, got = _both(lambda: engine.n1_for_thrust(9000.0, 0.78, 0.0, 12000.0))
+    assert ref == got
