@@ -317,14 +317,24 @@ def end_cas(sw: SweptSegment, before: FloatArray) -> FloatArray:
     return np.where(sw.last > 0, ends, before)
 
 
+_FIELDS: dict[type, tuple[str, ...]] = {}
+"""The init fields of each dataclass :func:`_permute` has met (none for other types)."""
+
+
 def _permute(container: Any, perm: IntArray, n: int) -> Any:
     """A pass's per-node arrays (last axis of length ``n``) reordered by ``perm``."""
-    if isinstance(container, np.ndarray) and container.ndim and container.shape[-1] == n:
-        return container[..., perm]
-    if is_dataclass(container) and not isinstance(container, type):
-        return replace(container, **{f.name: _permute(getattr(container, f.name), perm, n)
-                                     for f in fields(container) if f.init})
-    return container
+    if isinstance(container, np.ndarray):
+        return container[..., perm] if container.ndim and container.shape[-1] == n else container
+    kind = type(container)
+    names = _FIELDS.get(kind)
+    if names is None:
+        names = _FIELDS[kind] = (tuple(f.name for f in fields(container) if f.init)
+                                 if is_dataclass(container) and not isinstance(container, type)
+                                 else ())
+    if not names:
+        return container
+    return replace(container, **{name: _permute(getattr(container, name), perm, n)
+                                 for name in names})
 
 
 def forward(sw: SweptSegment, dt: FloatArray) -> SweptSegment:
