@@ -178,6 +178,24 @@ def test_dtas_dh_constant_mach_matches_numerical_derivative(h: float, mach: floa
     assert closed == pytest.approx(numeric, rel=1e-6, abs=1e-12)  # exactly 0 at 11-20 km
 
 
+@pytest.mark.parametrize("dev", [-20.0, 0.0, 15.0])
+@pytest.mark.parametrize(("h", "mach"), SCHEDULE_POINTS + [(0.0, 0.15), (3000.0, 0.95)])
+def test_cas_partials_match_numerical_derivatives(h: float, mach: float, dev: float):
+    """The closed-form dV_c/dV and dV_c/dh_p (the CAS rate of an acceleration) against
+    central differences of the public tas_to_cas (truncation ~ (1e-5)^2 in V and
+    (STEP / 8 km)^2 in h, far below the 1e-7 asserted)."""
+    tas = float(atm.mach_to_tas(mach, h, isa_dev=dev))
+    d_v, d_h = atm.cas_partials_unchecked(np.array([tas]), np.array([h]), np.array([dev]))
+    dv = 1e-5 * tas
+    num_v = (atm.tas_to_cas(tas + dv, h, isa_dev=dev)
+             - atm.tas_to_cas(tas - dv, h, isa_dev=dev)) / (2.0 * dv)
+    num_h = (atm.tas_to_cas(tas, h + STEP, isa_dev=dev)
+             - atm.tas_to_cas(tas, h - STEP, isa_dev=dev)) / (2.0 * STEP)
+    assert d_v[0] == pytest.approx(num_v, rel=1e-7)
+    assert d_h[0] == pytest.approx(num_h, rel=1e-7)
+    assert d_v[0] > 0.0 and d_h[0] < 0.0  # CAS rises with TAS, falls with height at one TAS
+
+
 def _bada_esf(mach: float, h: float, dev: float, schedule: str) -> float:
     """Energy-share factor as printed in the BADA 3 User Manual (EUROCONTROL), section 3.2.
 

@@ -83,6 +83,7 @@ from perfbox.atmosphere.isa import (
     temperature,
 )
 from perfbox.atmosphere.kernels import (
+    cas_partials_unchecked,
     cas_to_mach_array,
     cas_to_mach_tas_array,
     density_array,
@@ -143,4 +144,5 @@ __all__ = [
     "rate_ratio_unchecked",
     "dtas_dh_constant_cas_unchecked",
     "dtas_dh_constant_mach_unchecked",
+    "cas_partials_unchecked",
 ]

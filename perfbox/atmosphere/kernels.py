@@ -224,3 +224,36 @@ def dtas_dh_constant_mach_unchecked(
 ) -> FloatArray:
     """:func:`dtas_dh_constant_mach` [1/s] at Mach, h [m] and ΔISA [K], without checks."""
     return _mach_rates(mach, h, _t_std(h) + isa_dev)[1]
+
+
+def cas_partials_unchecked(
+    tas: FloatArray, h: FloatArray, isa_dev: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Partial derivatives of the CAS of a TAS [m/s] at h [m], ΔISA [K], without checks.
+
+    With M = V/a, q_c = p ((1 + (κ−1)/2 M²)^(κ/(κ−1)) − 1) and V_c of q_c (the
+    subsonic laws of :func:`tas_to_cas`), differentiated in closed form:
+
+    - ∂V_c/∂V at constant h_p = a0² p M (1 + (κ−1)/2 M²)^(1/(κ−1))
+      (1 + q_c/p0)^(−1/κ) / (p0 V_c a);
+    - ∂V_c/∂h_p at constant V = −∂V_c/∂V · dV/dh_p|CAS (a change of pressure
+      altitude at constant CAS changes the TAS by :func:`dtas_dh_constant_cas`), with
+      dT/dh of the layer at or above h.
+
+    Returns
+    -------
+    dcas_dtas : ndarray
+        ∂V_c/∂V [-].
+    dcas_dh : ndarray
+        ∂V_c/∂h_p [1/s].
+    """
+    t = _t_std(h) + isa_dev
+    a = _sound(t)
+    mach = tas / a
+    p = _p(h)
+    qc = p * _qc_over_p(mach)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cas = A0 * np.sqrt(np.expm1(np.log1p(qc / P0) / _EXP) / _HALF_KM1)
+        dcas_dtas = (A0 * A0 * p * mach * (1.0 + _HALF_KM1 * mach**2) ** (_EXP - 1.0)
+                     * (1.0 + qc / P0) ** (1.0 / _EXP - 1.0) / (P0 * cas * a))
+    return dcas_dtas, -dcas_dtas * _cas_rates(mach, h, t)[1]

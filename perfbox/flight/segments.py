@@ -50,6 +50,10 @@ class NodeStates:
     h: FloatArray
 
 
+SPEED_TOLERANCE = 1e-9
+"""An acceleration to a CAS within this of its start [m/s] has no extent."""
+
+
 def subdivide(breaks: FloatArray, step: float) -> FloatArray:
     """Nodes between increasing breakpoints, every ``step`` at most, padded with the end.
 
@@ -135,7 +139,9 @@ class Accel:
     step: float  # largest CAS step [m/s]
 
     def grid(self, cas0: FloatArray, x0: FloatArray) -> FloatArray:
-        end = np.maximum(self.target, cas0)
+        # a target within SPEED_TOLERANCE of the start (a Mach's CAS converted back and
+        # forth, which numpy's rounding may leave a few 1e-14 m/s apart) has no extent
+        end = np.where(self.target > cas0 + SPEED_TOLERANCE, self.target, cas0)
         return subdivide(np.stack((cas0, end), axis=1), self.step)
 
     def law(self, rows: IntArray) -> SpeedLaw:
@@ -150,13 +156,8 @@ class Accel:
     def rates(self, trimmed: TrimmedNodes, nodes: NodeConditions, rows: IntArray
               ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         c = nodes.condition
-        v, h, isa = c.tas, c.altitude, c.isa_dev
-        dv = 1e-4 * v
-        dc_dv = (atm.tas_to_cas_array(v + dv, h, isa) - atm.tas_to_cas_array(v - dv, h, isa)) / (
-            2 * dv)
-        dh = 1.0
-        dc_dh = (atm.tas_to_cas_array(v, h + dh, isa) - atm.tas_to_cas_array(v, h - dh, isa)) / (
-            2 * dh)
+        # dV_c/dt = dV_c/dV dV/dt + dV_c/dh_p dh_p/dt (the nodes' conditions are checked)
+        dc_dv, dc_dh = atm.cas_partials_unchecked(c.tas, c.altitude, c.isa_dev)
         hdot = trimmed.roc_p
         cas_rate = dc_dv * trimmed.dvdt + dc_dh * hdot
         with np.errstate(divide="ignore", invalid="ignore"):
