@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from perfbox.flight import actuator
 from perfbox.flight.model import NodeModel
-from perfbox.flight.segments import Climb, Level, NodeStates, Segment, node_conditions
+from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.units import FT, KT
 
@@ -180,9 +180,12 @@ def _pass(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
 def _mass_only(segment: Segment, scenarios: Scenarios) -> bool:
     """Whether between Picard passes only the nodes' masses (and distances) move, nothing
     their conditions are made of: a climb's nodes are altitudes, level flight's distances
-    at a fixed altitude, with a wind that does not depend on the course. (An
-    acceleration's altitudes move.)"""
-    return isinstance(segment, Climb | Level) and (
+    at a fixed altitude, a level acceleration's (or deceleration's) speeds at a fixed
+    altitude, with a wind that does not depend on the course. (The altitudes of an
+    acceleration at a vertical speed or a dV/dt move.)"""
+    level_speeds = (isinstance(segment, Accel) and not segment.by_dvdt
+                    and not np.any(segment.vs))
+    return (isinstance(segment, Climb | Level) or level_speeds) and (
         scenarios.wind_model is None or not scenarios.wind_model.needs_course)
 
 
