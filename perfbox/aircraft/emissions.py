@@ -240,6 +240,15 @@ def bffm2(
             "co": rei["co"] * alt, "hc": rei["hc"] * alt}
 
 
+def fuel_indices(data: EmissionsData | None) -> dict[str, float]:
+    """The emission indices that follow from the fuel alone [kg/kg]: CO₂ and H₂O at the
+    constants of this module, SO₂ from the databank's fuel sulphur (the module's default
+    sulphur when ``data`` is None)."""
+    so2 = (SO2_PER_SULPHUR * FUEL_SULPHUR_PPM * 1e-6 if data is None else
+           data.ei_so2_kg_per_kg)
+    return {"co2": EI_CO2_KG_PER_KG, "h2o": EI_H2O_KG_PER_KG, "so2": float(so2)}
+
+
 def emission_indices(
     data: EmissionsData | None,
     *,
@@ -257,10 +266,7 @@ def emission_indices(
     wf = np.asarray(fuel_flow_kgps, dtype=float)
     shape = np.broadcast_shapes(wf.shape, np.shape(altitude_ft), np.shape(mach),
                                 np.shape(isa_dev_K))
-    so2 = (SO2_PER_SULPHUR * FUEL_SULPHUR_PPM * 1e-6 if data is None else
-           data.ei_so2_kg_per_kg)
-    out = {"co2": np.full(shape, EI_CO2_KG_PER_KG), "h2o": np.full(shape, EI_H2O_KG_PER_KG),
-           "so2": np.full(shape, so2)}
+    out = {s: np.full(shape, value) for s, value in fuel_indices(data).items()}
     if data is None:
         for s in ("nox", "co", "hc"):
             out[s] = np.full(shape, np.nan)

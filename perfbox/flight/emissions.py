@@ -28,6 +28,7 @@ from perfbox.aircraft.emissions import (
     SPECIES,
     EmissionsData,
     emission_indices,
+    fuel_indices,
 )
 from perfbox.flight.sequence import COLUMNS, History
 from perfbox.flight.sweep import SweptSegment
@@ -159,16 +160,16 @@ class EmissionsHistory(History):
         width = 2 * len(BFFM2_SPECIES)
         nodes = np.concatenate(chunks) if chunks else np.zeros((0, width))
         fuel = rows[:, COLUMNS.index("fuel_kg")]
-        fixed = emission_indices(self.data, fuel_flow_kgps=1.0, altitude_ft=0.0, mach=0.0)
-        by_fuel = [float(fixed[s]) * fuel for s in ("co2", "h2o", "so2")]
+        fixed = fuel_indices(self.data)
+        by_fuel = [fixed[s] * fuel for s in ("co2", "h2o", "so2")]
         n = len(BFFM2_SPECIES)
         return np.column_stack([nodes[:, :n], *by_fuel, nodes[:, n:]])
 
     def summary(self, fuel_kg: FloatArray) -> dict[str, FloatArray]:
         """Each species' total [kg] per scenario, given the fuel burned [kg]."""
         self._evaluate()
-        ei = emission_indices(self.data, fuel_flow_kgps=1.0, altitude_ft=0.0, mach=0.0)
-        out: dict[str, Any] = {f"{s}_kg": float(ei[s]) * np.asarray(fuel_kg, dtype=float)
+        ei = fuel_indices(self.data)
+        out: dict[str, Any] = {f"{s}_kg": ei[s] * np.asarray(fuel_kg, dtype=float)
                                for s in ("co2", "h2o", "so2")}
         for s in BFFM2_SPECIES:
             out[f"{s}_kg"] = self.totals[s].copy() if self.data is not None else np.full(

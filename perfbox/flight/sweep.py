@@ -296,13 +296,22 @@ def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
     """
     if first is not None and any(o is None for o in others):
         return None  # what one side lacks (a reusable part) is dropped, not mixed
-    if isinstance(first, np.ndarray) and first.ndim and first.shape[-1] == mask.size:
-        return fn(first, *others)
-    if is_dataclass(first) and not isinstance(first, type):
-        return replace(first, **{f.name: _per_node(fn, mask, getattr(first, f.name),
-                                                   *(getattr(o, f.name) for o in others))
-                                 for f in fields(first) if f.init})
-    return first
+    if isinstance(first, np.ndarray):
+        return fn(first, *others) if first.ndim and first.shape[-1] == mask.size else first
+    kind = type(first)
+    names = _FIELDS.get(kind)
+    if names is None:
+        names = _FIELDS[kind] = (tuple(f.name for f in fields(first) if f.init)
+                                 if is_dataclass(first) and not isinstance(first, type) else ())
+    if not names:
+        return first
+    return replace(first, **{name: _per_node(fn, mask, getattr(first, name),
+                                             *(getattr(o, name) for o in others))
+                             for name in names})
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+"""The init fields of each dataclass :func:`_per_node` has met (none for other types)."""
 
 
 def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
