@@ -33,6 +33,7 @@ speedbrake deflection beyond the maximum, in the same message style.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
@@ -185,10 +186,14 @@ class OperatingEnvelope:
             "wind_gradient_kt_per_ft": Bound(-grad, grad, "kt/ft"),
         }
 
+    @functools.cached_property
+    def _bounds(self) -> dict[str, Bound]:
+        return self.bounds()  # (made once: the envelope is frozen)
+
     def bound(self, quantity: str) -> Bound:
         """The allowed range of one quantity."""
         try:
-            return self.bounds()[quantity]
+            return self._bounds[quantity]
         except KeyError:
             raise EnvelopeError(f"unknown envelope quantity {quantity!r}; known: "
                                 f"{', '.join(QUANTITIES)}") from None

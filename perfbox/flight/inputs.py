@@ -313,6 +313,8 @@ def envelope_errors(envelope: OperatingEnvelope, p: dict[str, Any], s: dict[str,
               ("wind_tail_kt", s, "wind_kt"), ("wind_cross_kt", s, "wind_kt"),
               ("wind_gradient_kt_per_ft", s, "wind_gradient_kt_per_ft"))
     for name, source, quantity in checks:
+        if envelope.bound(quantity).contains(source[name]).all():
+            continue  # (the messages are made only for a column with a value outside)
         reasons = envelope.violations(name, source[name], quantity)
         flag_rows(msg, reasons != "", reasons)
     levels = p["step_climbs"][..., 1]
