@@ -95,3 +95,42 @@ def test_refusals_raise_numpys_errors(engine):
     # in range, "raise" returns the compiled N1, equal to numpy's
     ref, got = _both(lambda: engine.n1_for_thrust(9000.0, 0.78, 0.0, 12000.0))
     assert ref == got
+
+
+@pytest.mark.parametrize("n", [1, 37, 1000])
+@pytest.mark.parametrize("rating", ["MCL", "MCR", "IDLE"])
+def test_rated_thrust_and_fuel_flow_equal_numpys_two_lookups(engine, rating, n):
+    """The fused rating + thrust/fuel-flow lookup against numpy's n1_rating then
+    thrust_and_fuel_flow (under 256 points and above, where the rating lookup's numpy
+    path changes), bit for bit, the table's edges included."""
+    rng = np.random.default_rng(n)
+    spans = (engine.altitude_range_m, engine.mach_range, engine.isa_dev_range_K)
+    h, m, d = (rng.uniform(lo, hi, n) for lo, hi in spans)
+    h[:1], m[-1:] = spans[0][1], spans[1][0]  # on the grids' ends
+
+    def numpy_way():
+        n1 = engine.n1_rating(rating, h, m, d)
+        thrust, fuel = engine.thrust_and_fuel_flow(h, m, d, n1, policy="clip")
+        return n1, thrust, fuel
+
+    compiled.set_kernel("numpy")
+    ref = numpy_way()
+    assert all(np.array_equal(a, b) for a, b in
+               zip(ref, engine.rated_thrust_and_fuel_flow(rating, h, m, d), strict=True))
+    compiled.set_kernel("numba")
+    got = engine.rated_thrust_and_fuel_flow(rating, h, m, d)
+    for a, b in zip(ref, got, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_rated_thrust_outside_the_rating_table_raises_numpys_error(engine):
+    lo, hi = engine.altitude_range_m
+    h = np.array([5000.0, hi + 100.0])
+    m, d = np.full(2, 0.5), np.zeros(2)
+    messages = []
+    for name in ("numpy", "numba"):
+        compiled.set_kernel(name)
+        with pytest.raises(TableError) as err:
+            engine.rated_thrust_and_fuel_flow("MCL", h, m, d)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]

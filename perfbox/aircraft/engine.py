@@ -199,6 +199,26 @@ class EngineModel:
         thrust, fuel = self._lookup(self._pair, coords, policy)
         return thrust, fuel
 
+    def rated_thrust_and_fuel_flow(self, rating: Rating | str, altitude: FloatArray,
+                                   mach: FloatArray, isa_dev: FloatArray
+                                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """N1 of a rating [%], and the thrust [N] and fuel flow [kg/s] per engine there.
+
+        :meth:`n1_rating` (``policy="raise"``), then :meth:`thrust_and_fuel_flow` at that
+        N1 (``policy="clip"``), at flat float arrays of one shape; with the compiled
+        kernels in use, in one compiled call (the same values, bit for bit).
+        """
+        group = self._single[_RATING_TABLE[_rating(rating)]]
+        if (self._pair is not None and compiled.kernel_name() == "numba"
+                and altitude.ndim == 1 and altitude.shape == mach.shape == isa_dev.shape):
+            found = engine_kernel.rated_thrust_and_fuel_flow(group, self._pair, altitude, mach,
+                                                             isa_dev)
+            if found is not None:
+                return found
+        n1 = np.asarray(self.n1_rating(rating, altitude, mach, isa_dev), dtype=float)
+        thrust, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
+        return n1, np.asarray(thrust, dtype=float), np.asarray(fuel, dtype=float)
+
     def fuel_flow_kg_h(self, altitude_ft: Any, mach: Any, n1_pct: Any, *,
                        isa_dev_K: Any = 0.0) -> Any:
         """Fuel flow per engine [kg/h] at altitude [ft] (:meth:`fuel_flow` in aviation units)."""

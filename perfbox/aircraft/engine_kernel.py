@@ -10,6 +10,11 @@ that its N1 are those of numpy bit for bit. The twist search
 (:mod:`perfbox.trim.twist_kernel`) calls the same functions for each level-flight
 candidate's fuel flow.
 
+:func:`rated_thrust_and_fuel_flow` does in one compiled call what a rated trim's
+inputs take two table lookups for: the N1 of a thrust rating at (h, M, ΔISA), then the
+thrust and fuel flow at that N1, with the cells, fractions and interpolation of
+:mod:`perfbox.tables.grid_kernel` (numpy's, operation for operation).
+
 Which path runs is the process-wide choice of :mod:`perfbox.tables.compiled`.
 """
 
@@ -90,11 +95,44 @@ def n1_for_thrust(engine: Any, altitude: Any, mach: Any, isa_dev: Any, thrust: A
                        pack.sizes, pack.n1, pack.values)
 
 
+def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
+                               mach: FloatArray, isa_dev: FloatArray
+                               ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """N1 [%] of a rating and the thrust [N] and fuel flow [kg/s] per engine there, at
+    flat points, compiled.
+
+    As ``GridGroup.evaluate`` of the rating's group under ``policy="raise"``, then of
+    the thrust and fuel-flow ``pair`` (a :class:`~perfbox.tables.grid.GridGroup` over
+    h, M, ΔISA, N1) under ``"clip"``. None when a point lies outside the rating's table
+    (the caller's numpy lookup then raises its error).
+    """
+    r, q = grid_kernel.packed(rating), grid_kernel.packed(pair)
+    n = altitude.size
+    points = np.empty((3, n))
+    points[0], points[1], points[2] = altitude, mach, isa_dev
+    ok, n1, thrust, fuel = _compiled_rated()(
+        points, r.grids, r.starts, r.sizes, r.inv_h, r.strides, r.offsets, r.stack,
+        _limits(rating), q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets,
+        q.stack, _limits(pair))
+    return (n1, thrust, fuel) if ok else None
+
+
+def _limits(group: Any) -> FloatArray:
+    """A group's bounds with their tolerance (``GridGroup._limits``), (axes, 2)."""
+    found = _LIMITS.get(group)
+    if found is None:
+        found = _LIMITS[group] = np.array(group._limits, dtype=float)
+    return found
+
+
+_LIMITS: weakref.WeakKeyDictionary[Any, FloatArray] = weakref.WeakKeyDictionary()
+
+
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_thrust_nodes", "_n1_in_nodes")
-_FROM_GRID = ("_cell",)
+_INLINE = ("_thrust_nodes", "_n1_in_nodes", "_lookup_values")
+_FROM_GRID = ("_cell", "_locate_one", "_blend")
 """The table kernel's functions these call."""
 
 
@@ -115,7 +153,14 @@ def _compiled() -> Callable[..., Any]:
     return _driver
 
 
-_cell = grid_kernel._cell  # the plain function until _compiled
+def _compiled_rated() -> Callable[..., Any]:
+    """The compiled :func:`_rated_points` (compiled with the other functions here)."""
+    _compiled()
+    return globals()["_rated_points"]
+
+
+# the plain functions until _compiled
+_cell, _locate_one, _blend = grid_kernel._cell, grid_kernel._locate_one, grid_kernel._blend
 
 
 # ------------------------------------------------------------------ per point
@@ -195,3 +240,66 @@ def _n1_points(altitude: FloatArray, mach: FloatArray, isa_dev: FloatArray,
         outside[k] = not (inside and f >= nodes[0] and f <= nodes[top])
         n1[k] = _n1_in_nodes(f, nodes, n1_nodes)
     return n1, outside
+
+
+@_per_point
+def _lookup_values(x: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatArray,
+                   starts: IntArray, sizes: IntArray, inv_h: FloatArray, strides: IntArray,
+                   offsets: IntArray, stack: FloatArray, frac: FloatArray, inv_dx: FloatArray,
+                   v: FloatArray, g: FloatArray, out: FloatArray) -> None:
+    """Every table of a packed group at one point ``x`` into ``out`` (values only), as
+    :func:`perfbox.tables.grid_kernel._interpolate` does."""
+    base = _locate_one(x, clip, grids, starts, sizes, inv_h, strides, frac, inv_dx)
+    for t in range(stack.shape[0]):
+        for c in range(offsets.size):
+            v[c] = stack[t, base + offsets[c]]
+        out[t] = _blend(v, frac, inv_dx, g, 0)
+
+
+@_per_point
+def _rated_points(points: FloatArray, r_grids: FloatArray, r_starts: IntArray,
+                  r_sizes: IntArray, r_inv_h: FloatArray, r_strides: IntArray,
+                  r_offsets: IntArray, r_stack: FloatArray, r_limits: FloatArray,
+                  p_grids: FloatArray, p_starts: IntArray, p_sizes: IntArray,
+                  p_inv_h: FloatArray, p_strides: IntArray, p_offsets: IntArray,
+                  p_stack: FloatArray, p_limits: FloatArray) -> tuple[Any, ...]:
+    """:func:`rated_thrust_and_fuel_flow` point by point: the rating group (``r_``) at
+    (h, M, ΔISA), then the thrust and fuel-flow pair (``p_``) at (h, M, ΔISA, N1), each
+    axis of the pair clipped when some point lies outside it (``GridGroup._bounds``)."""
+    n = points.shape[1]
+    n1 = np.empty(n)
+    thrust = np.empty(n)
+    fuel = np.empty(n)
+    for k in range(3):
+        for p in range(n):
+            x = points[k, p]
+            if not (x >= r_limits[k, 0] and x <= r_limits[k, 1]):
+                return False, n1, thrust, fuel
+    x = np.empty(4)
+    frac = np.empty(4)
+    inv_dx = np.empty(4)
+    v = np.empty(p_offsets.size)
+    g = np.empty((1, p_offsets.size))
+    out = np.empty(max(r_stack.shape[0], p_stack.shape[0]))
+    no_clip = np.zeros(3, dtype=np.bool_)
+    for p in range(n):
+        for k in range(3):
+            x[k] = points[k, p]
+        _lookup_values(x[:3], no_clip, r_grids, r_starts, r_sizes, r_inv_h, r_strides,
+                       r_offsets, r_stack, frac[:3], inv_dx[:3], v[:r_offsets.size],
+                       g[:, :r_offsets.size], out)
+        n1[p] = out[0]
+    clip = np.zeros(4, dtype=np.bool_)
+    for p in range(n):
+        for k in range(4):
+            xk = points[k, p] if k < 3 else n1[p]
+            if not (xk >= p_limits[k, 0] and xk <= p_limits[k, 1]):
+                clip[k] = True
+    for p in range(n):
+        for k in range(3):
+            x[k] = points[k, p]
+        x[3] = n1[p]
+        _lookup_values(x, clip, p_grids, p_starts, p_sizes, p_inv_h, p_strides, p_offsets,
+                       p_stack, frac, inv_dx, v, g, out)
+        thrust[p], fuel[p] = out[0], out[1]
+    return True, n1, thrust, fuel

@@ -194,6 +194,11 @@ def _rated_thrust(aircraft: Aircraft, c: TrimCondition, law: SpeedLaw
                   ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """N1, total thrust [N] and total fuel flow [kg/s] at the law's rating or N1."""
     engine = aircraft.engine
+    count = aircraft.engine_spec.count
+    rated = getattr(engine, "rated_thrust_and_fuel_flow", None)
+    if law.n1_pct is None and rated is not None:
+        n1, per_engine, fuel = rated(law.rating, c.altitude, c.mach, c.isa_dev)
+        return n1, count * per_engine, count * fuel
     if law.n1_pct is None:
         n1 = engine.n1_rating(law.rating, c.altitude, c.mach, c.isa_dev)
     else:
@@ -203,7 +208,6 @@ def _rated_thrust(aircraft: Aircraft, c: TrimCondition, law: SpeedLaw
         per_engine, fuel = engine.thrust(c.altitude, c.mach, c.isa_dev, n1, policy="clip"), None
     else:
         per_engine, fuel = both(c.altitude, c.mach, c.isa_dev, n1, policy="clip")
-    count = aircraft.engine_spec.count
     total_fuel = None if fuel is None else count * np.asarray(fuel, dtype=float)
     return n1, count * np.asarray(per_engine, dtype=float), total_fuel
 
