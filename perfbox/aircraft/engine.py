@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.aircraft import aviation
+from perfbox.aircraft import aviation, engine_kernel
 from perfbox.aircraft.airframe import EngineSpec
 from perfbox.errors import EnvelopeError, PerfboxError, TableError
-from perfbox.tables import POLICIES, Policy, Table
+from perfbox.tables import POLICIES, Policy, Table, compiled
 from perfbox.tables.grid import GridGroup
 from perfbox.units import FT
 
@@ -198,6 +198,26 @@ class EngineModel:
             return self.thrust(*coords, policy), self.fuel_flow(*coords, policy)
         thrust, fuel = self._lookup(self._pair, coords, policy)
         return thrust, fuel
+
+    def rated_thrust_and_fuel_flow(self, rating: Rating | str, altitude: FloatArray,
+                                   mach: FloatArray, isa_dev: FloatArray
+                                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """N1 of a rating [%], and the thrust [N] and fuel flow [kg/s] per engine there.
+
+        :meth:`n1_rating` (``policy="raise"``), then :meth:`thrust_and_fuel_flow` at that
+        N1 (``policy="clip"``), at flat float arrays of one shape; with the compiled
+        kernels in use, in one compiled call (the same values, bit for bit).
+        """
+        group = self._single[_RATING_TABLE[_rating(rating)]]
+        if (self._pair is not None and compiled.kernel_name() == "numba"
+                and altitude.ndim == 1 and altitude.shape == mach.shape == isa_dev.shape):
+            found = engine_kernel.rated_thrust_and_fuel_flow(group, self._pair, altitude, mach,
+                                                             isa_dev)
+            if found is not None:
+                return found
+        n1 = np.asarray(self.n1_rating(rating, altitude, mach, isa_dev), dtype=float)
+        thrust, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
+        return n1, np.asarray(thrust, dtype=float), np.asarray(fuel, dtype=float)
 
     def fuel_flow_kg_h(self, altitude_ft: Any, mach: Any, n1_pct: Any, *,
                        isa_dev_K: Any = 0.0) -> Any:
@@ -367,6 +387,14 @@ class EngineModel:
         shape = np.broadcast_shapes(
             *(np.shape(x) for x in (altitude, mach, isa_dev)), thrust_arr.shape
         )
+        if compiled.kernel_name() == "numba" and policy in POLICIES:
+            # the same steps point by point (bit for bit); a raise goes to numpy's message
+            n1_c, outside = engine_kernel.n1_for_thrust(self, altitude, mach, isa_dev,
+                                                        thrust_arr, shape)
+            if policy != "raise" or not outside.any():
+                if policy == "nan":
+                    n1_c[outside] = np.nan
+                return n1_c.reshape(shape)[()]
         rows, weights, inside, _ = self._cells(
             np.broadcast_to(altitude, shape), np.broadcast_to(mach, shape),
             np.broadcast_to(isa_dev, shape), policy,

@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from perfbox.flight import actuator
 from perfbox.flight.model import NodeModel
-from perfbox.flight.segments import Climb, Level, NodeStates, Segment, node_conditions
+from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.units import FT, KT
 
@@ -180,9 +180,12 @@ def _pass(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
 def _mass_only(segment: Segment, scenarios: Scenarios) -> bool:
     """Whether between Picard passes only the nodes' masses (and distances) move, nothing
     their conditions are made of: a climb's nodes are altitudes, level flight's distances
-    at a fixed altitude, with a wind that does not depend on the course. (An
-    acceleration's altitudes move.)"""
-    return isinstance(segment, Climb | Level) and (
+    at a fixed altitude, a level acceleration's (or deceleration's) speeds at a fixed
+    altitude, with a wind that does not depend on the course. (The altitudes of an
+    acceleration at a vertical speed or a dV/dt move.)"""
+    level_speeds = (isinstance(segment, Accel) and not segment.by_dvdt
+                    and not np.any(segment.vs))
+    return (isinstance(segment, Climb | Level) or level_speeds) and (
         scenarios.wind_model is None or not scenarios.wind_model.needs_course)
 
 
@@ -293,13 +296,22 @@ def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
     """
     if first is not None and any(o is None for o in others):
         return None  # what one side lacks (a reusable part) is dropped, not mixed
-    if isinstance(first, np.ndarray) and first.ndim and first.shape[-1] == mask.size:
-        return fn(first, *others)
-    if is_dataclass(first) and not isinstance(first, type):
-        return replace(first, **{f.name: _per_node(fn, mask, getattr(first, f.name),
-                                                   *(getattr(o, f.name) for o in others))
-                                 for f in fields(first) if f.init})
-    return first
+    if isinstance(first, np.ndarray):
+        return fn(first, *others) if first.ndim and first.shape[-1] == mask.size else first
+    kind = type(first)
+    names = _FIELDS.get(kind)
+    if names is None:
+        names = _FIELDS[kind] = (tuple(f.name for f in fields(first) if f.init)
+                                 if is_dataclass(first) and not isinstance(first, type) else ())
+    if not names:
+        return first
+    return replace(first, **{name: _per_node(fn, mask, getattr(first, name),
+                                             *(getattr(o, name) for o in others))
+                             for name in names})
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+"""The init fields of each dataclass :func:`_per_node` has met (none for other types)."""
 
 
 def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
