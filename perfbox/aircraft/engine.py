@@ -199,16 +199,17 @@ class EngineModel:
         thrust, fuel = self._lookup(self._pair, coords, policy)
         return thrust, fuel
 
-    def rated_thrust_and_fuel_flow(self, rating: Rating | str, altitude: FloatArray,
-                                   mach: FloatArray, isa_dev: FloatArray
-                                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def rated_thrust_and_fuel_flow(self, rating: Rating | str, altitude: Any, mach: Any,
+                                   isa_dev: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         """N1 of a rating [%], and the thrust [N] and fuel flow [kg/s] per engine there.
 
         :meth:`n1_rating` (``policy="raise"``), then :meth:`thrust_and_fuel_flow` at that
-        N1 (``policy="clip"``), at flat float arrays of one shape; with the compiled
-        kernels in use, in one compiled call (the same values, bit for bit).
+        N1 (``policy="clip"``); at flat arrays of one shape, with the compiled kernels in
+        use, in one compiled call (the same values, bit for bit).
         """
         group = self._single[_RATING_TABLE[_rating(rating)]]
+        altitude, mach, isa_dev = (np.asarray(x, dtype=float) for x in (altitude, mach,
+                                                                        isa_dev))
         if (self._pair is not None and compiled.kernel_name() == "numba"
                 and altitude.ndim == 1 and altitude.shape == mach.shape == isa_dev.shape):
             found = engine_kernel.rated_thrust_and_fuel_flow(group, self._pair, altitude, mach,
