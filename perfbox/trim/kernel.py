@@ -198,17 +198,31 @@ def _gear_rows(configs: ConfigurationSet, mach: FloatArray, gear: npt.NDArray[np
                ) -> FloatArray:
     """The gear increments ΔC_L, ΔC_D, ΔC_M about x_ref at each point's Mach (zeros with
     the gear up) and whether the point is in the gear table's range or the gear up (1/0),
-    rows (4, n): as :meth:`ConfigurationSet._lookup` finds them, by the compiled lookup,
-    the Mach clipped to the table."""
+    rows (4, n): as :meth:`ConfigurationSet._lookup` finds them, by the compiled lookup
+    (:func:`perfbox.tables.grid_kernel._interpolate`), the Mach clipped to the table."""
     n = mach.size
     rows = np.zeros((4, n))
     rows[3] = 1.0
     if gear.any():
         group = configs._gear
-        values, _ = grid_kernel.evaluate(group, [mach], [True], 0)
+        found = grid_kernel.packed(group)
+        points = np.ascontiguousarray(mach, dtype=float).reshape(1, n)
+        values, _ = grid_kernel._compiled()(points, _CLIP_ONE, found.grids, found.starts,
+                                            found.sizes, found.inv_h, found.strides,
+                                            found.offsets, found.stack, 0)
         rows[:3] = np.where(gear, values, 0.0)
-        rows[3] = group._bounds([mach])[1] | ~gear
+        lo, hi = group._limits[0]
+        rows[3] = ((mach >= lo) & (mach <= hi)) | ~gear
     return rows
+
+
+_CLIP_ONE = np.ones(1, dtype=np.bool_)
+"""The gear lookup's clip flag (its one axis clipped, as the trim kernel's lookups)."""
+
+
+def _flat(values: npt.NDArray[Any], n: int) -> npt.NDArray[Any]:
+    """A configuration's array at ``n`` points (flat already, or broadcast from one)."""
+    return values.reshape(n) if values.size == n else np.broadcast_to(values, (n,))
 
 
 def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -248,9 +262,9 @@ def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
     else:
         assert isinstance(configs, ConfigurationSet)
         cfg = s.config
-        data[FLAP] = np.broadcast_to(cfg.flap_deg, (n,)) * DEG
-        data[BRAKE] = np.broadcast_to(cfg.speedbrake_deg, (n,)) * DEG
-        gear = np.broadcast_to(cfg.gear_down, (n,))
+        data[FLAP] = _flat(cfg.flap_deg, n) * DEG
+        data[BRAKE] = _flat(cfg.speedbrake_deg, n) * DEG
+        gear = _flat(cfg.gear_down, n)
         data[GEAR] = gear
         data[GEAR_CL:] = _gear_rows(configs, np.asarray(s.mach, dtype=float), gear)
         x_ref_config = configs.x_ref_pct_mac
