@@ -14,6 +14,8 @@ the tolerance of tests/test_kernel.py for a chain of solves.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -92,6 +94,20 @@ def test_configured_trims_equal_numpy(ac, unknown, fallback):
     assert kernel.applies(Problem(ac, inputs))
     ref, fast = _both(lambda: solve_trim(ac, inputs, fallback=fallback))
     assert np.mean(ref.converged) > 0.8 and not ref.converged.all()  # (the NaN inputs)
+    _identical(ref, fast)
+
+
+@pytest.mark.parametrize("unknown", [Unknown.GAMMA, Unknown.THRUST])
+def test_configured_trims_with_winglet_twist(ac, unknown):
+    # the winglet increments of the clean coefficients, then the configuration's
+    n = 300
+    c = _configured(ac, n, 9)
+    lo, hi = ac.aero.twist_range_deg
+    c = dataclasses.replace(c, twist_deg=np.random.default_rng(10).uniform(lo, hi, n))
+    inputs = assemble(ac, c, LAWS[unknown](n))
+    assert inputs.twist_deg is not None and inputs.config is not None
+    ref, fast = _both(lambda: solve_trim(ac, inputs, fallback=False))
+    assert np.mean(ref.converged) > 0.8
     _identical(ref, fast)
 
 

@@ -336,8 +336,8 @@ references (atomic operations), which costs more than most of these functions
 themselves. The driver evaluates the residuals at one place, and the lookups of a
 kind of table are one loop, so that each is compiled once. :func:`_increments` (the
 configuration's lookups, called only for a configured problem) stays a call: inlined it
-would add some 3 s more to the first compile (measured: 18 s against 21 s, the clean
-kernel alone 16 s) for 20-30 % less time in the configured iterations."""
+added about 3 s more to the first compile (measured, on a two-core machine) for 20-30 %
+less time in the configured iterations."""
 
 
 def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -640,7 +640,8 @@ def _increments(config: Any, work: Any, data: FloatArray, k: int, unknown: int, 
         The flap and speedbrake groups (:func:`_config_tables`).
     work : tuple of ndarray
         Room for one point's lookup: its coordinates (3,), the clip flags (3,, all
-        True), fractions (3,), 1/Δx (3,), cell corners (8,) and slopes (2, 8).
+        True), fractions (3,), 1/Δx (3,), cell corners (8,), slopes (2, 8) and the sums
+        (9,).
     data : ndarray, shape (19, n)
         The per-point inputs (:func:`point_inputs`).
     k : int
@@ -658,20 +659,19 @@ def _increments(config: Any, work: Any, data: FloatArray, k: int, unknown: int, 
         ΔC_L, ΔC_D, ΔC_M,cg, their α derivatives, their speedbrake derivatives [1/rad],
         and whether every table looked up was evaluated in its range.
     """
-    x, clip, frac, inv_dx, v, grad = work
+    x, clip, frac, inv_dx, v, grad, acc = work
     sb = u if unknown == 3 else data[BRAKE, k]
     top = constants[8]
     held = 0.0 if sb < 0.0 else sb  # (NaN stays NaN)
     held = top if held > top else held
     beyond = sb - held
-    cl = cd = cm = 0.0
-    a_cl = a_cd = a_cm = 0.0
-    s_cl = s_cd = s_cm = 0.0
+    acc[:] = 0.0  # the increments ΔC_L, ΔC_D, ΔC_M, their α slopes, their δ_sb slopes
     inside = True
     # one loop over the two groups of 3-D tables, so that the lookup is compiled once
     for group in range(2):
         if group == 1 and data[GEAR, k] != 0.0:
-            cl, cd, cm = cl + data[GEAR_CL, k], cd + data[GEAR_CD, k], cm + data[GEAR_CM, k]
+            for t in range(3):
+                acc[t] = acc[t] + data[GEAR_CL + t, k]
             inside = inside and data[GEAR_IN, k] != 0.0
         setting = data[FLAP, k] if group == 0 else sb
         added = setting != 0.0
@@ -684,28 +684,19 @@ def _increments(config: Any, work: Any, data: FloatArray, k: int, unknown: int, 
         if added:
             inside = inside and _inside_one(x, grids, starts, sizes)
         base = _locate_one(x, clip, grids, starts, sizes, inv_h, strides, frac, inv_dx)
-        for t in range(3):
+        for t in range(stack.shape[0]):
             for c in range(offsets.size):
                 v[c] = stack[t, base + offsets[c]]
             value = _blend(v, frac, inv_dx, grad, 2)
-            d_setting, d_alpha = grad[0, 0], grad[1, 0]
             if added:
-                if t == 0:
-                    cl, a_cl = cl + value, a_cl + d_alpha
-                elif t == 1:
-                    cd, a_cd = cd + value, a_cd + d_alpha
-                else:
-                    cm, a_cm = cm + value, a_cm + d_alpha
+                acc[t] = acc[t] + value
+                acc[3 + t] = acc[3 + t] + grad[1, 0]
             if group == 1:
-                if t == 0:
-                    s_cl = s_cl + d_setting
-                    cl = cl + d_setting * beyond if added else cl
-                elif t == 1:
-                    s_cd = s_cd + d_setting
-                    cd = cd + d_setting * beyond if added else cd
-                else:
-                    s_cm = s_cm + d_setting
-                    cm = cm + d_setting * beyond if added else cm
+                acc[6 + t] = acc[6 + t] + grad[0, 0]
+                if added:  # continued beyond the held deflection
+                    acc[t] = acc[t] + grad[0, 0] * beyond
+    cl, cd, cm, a_cl, a_cd, a_cm, s_cl, s_cd, s_cm = (acc[0], acc[1], acc[2], acc[3], acc[4],
+                                                      acc[5], acc[6], acc[7], acc[8])
     dx = (data[CG, k] - constants[7]) / 100.0
     ca, sa = math.cos(alpha), math.sin(alpha)
     cm_cg = cm + dx * (cl * ca + cd * sa)
@@ -888,7 +879,7 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
     in_range = np.zeros(n, dtype=np.bool_)
     limit0, limit1, limit2 = max_step[0], max_step[1], max_step[2]
     work = (np.empty(3), np.ones(3, dtype=np.bool_), np.empty(3), np.empty(3), np.empty(8),
-            np.empty((2, 8)))  # one point's configuration lookup (_increments)
+            np.empty((2, 8)), np.empty(9))  # one point's configuration lookup (_increments)
     none = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True)  # (a clean problem's)
     for k in range(n):
         # One evaluation site (the functions it calls are compiled into it once): the
