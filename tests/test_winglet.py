@@ -320,8 +320,18 @@ def test_regenerating_reproduces_the_shipped_files(tmp_path: Path) -> None:
     data_path, fit_path = generate(AERO, out_dir=tmp_path)
     assert data_path.read_bytes() == SHIPPED_CSV.read_bytes()
     regenerated, shipped = WingletFit.load(fit_path), WingletFit.load(SHIPPED_FIT)
-    np.testing.assert_allclose(regenerated.coefficients, shipped.coefficients, rtol=1e-9,
+    # The fit is a least-squares solution: LAPACK and BLAS builds round it differently,
+    # amplified by the design's conditioning (measured: 1.1e-9 relative on one of the 270
+    # coefficients between numpy 2.x builds), so the coefficients agree to 1e-7; the
+    # fitted increments, what the model uses, to 1e-12 absolute (they are up to 0.04;
+    # measured 5e-14).
+    np.testing.assert_allclose(regenerated.coefficients, shipped.coefficients, rtol=1e-7,
                                atol=1e-15)
+    rng = np.random.default_rng(6)
+    args = (rng.uniform(-2, 4, 3000) * DEG, rng.uniform(0.31, 0.79, 3000),
+            rng.uniform(-20, 20, 3000))
+    for x, y in zip(regenerated.delta(*args), shipped.delta(*args), strict=True):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
     # the original winglet's rows are the baseline tables (to the 9 digits written)
     frame = load_winglet_data(SHIPPED_CSV).frame
     ref = frame[frame["twist_deg"] == TWIST_REF_DEG]
