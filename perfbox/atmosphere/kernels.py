@@ -52,7 +52,7 @@ def _p(h: FloatArray) -> FloatArray:
     """Pressure [Pa] (no checks): the three layers' laws summed in log space, continuous."""
     t1 = T0 - LAPSE * np.minimum(h, H_TROP)
     t3 = T_TROP - LAPSE_STRAT * np.maximum(h - H_STRAT, 0.0)
-    dh2 = np.clip(h, H_TROP, H_STRAT) - H_TROP
+    dh2 = np.minimum(np.maximum(h, H_TROP), H_STRAT) - H_TROP  # (np.clip, without its overhead)
     log_p = _LN_P0 + _N_TROP * np.log(t1 / T0) - _K_STRAT * dh2 + _N_STRAT * np.log(t3 / T_TROP)
     return np.exp(log_p)
 

@@ -267,7 +267,8 @@ def assemble(aircraft: Aircraft, c: TrimCondition, law: SpeedLaw) -> TrimInputs:
         altitude=c.altitude, isa_dev=c.isa_dev, tas=c.tas, mach=c.mach, cas=c.cas,
         mass=np.asarray(c.mass, dtype=float), cg_pct_mac=c.cg_pct_mac, twist_deg=c.twist_deg,
         unknown=unknown, thrust=thrust, gamma=gamma, dvdt=dvdt, speed_factor=speed,
-        wind_factor=wind_factor(c), n1_pct=n1, fuel_flow=fuel, config=config)
+        wind_factor=wind_factor(c), n1_pct=n1, fuel_flow=fuel, config=config,
+        density=atm.density_array(c.altitude, c.isa_dev))
 
 
 

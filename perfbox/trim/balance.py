@@ -110,6 +110,9 @@ class TrimInputs:
         Total fuel flow at the rating [kg/s], None in level flight.
     config : Configuration or None
         Flaps, gear and speedbrakes (flat arrays); None: clean.
+    density : ndarray or None
+        Air density at the points [kg/m^3] (of ``altitude`` and ``isa_dev``), when the
+        assembly has it; None: :class:`Problem` computes it.
     """
 
     altitude: FloatArray
@@ -129,6 +132,7 @@ class TrimInputs:
     n1_pct: FloatArray
     fuel_flow: FloatArray | None
     config: Any = None
+    density: FloatArray | None = None
 
     @property
     def size(self) -> int:
@@ -161,7 +165,8 @@ class Problem:
         self.s = state
         af = aircraft.airframe
         es = aircraft.engine_spec
-        rho = atm.density_array(state.altitude, state.isa_dev)
+        rho = (atm.density_array(state.altitude, state.isa_dev) if state.density is None
+               else state.density)
         self.q = 0.5 * rho * state.tas**2
         self.qs = self.q * af.s_ref_m2
         self.qsc = self.qs * af.mac_m
