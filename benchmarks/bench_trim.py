@@ -22,6 +22,7 @@ import perfbox
 from perfbox import atmosphere as atm
 from perfbox.trim import api as trim
 from perfbox.trim import balance
+from perfbox.trim.assembly import SpeedLaw, TrimKind, assemble
 from perfbox.units import FT, KT
 
 
@@ -44,10 +45,9 @@ def best(func, repeats: int = 3) -> float:
 
 def sparse_least_squares(ac, inputs: dict[str, np.ndarray]) -> float:
     """Solve the batch as one sparse least-squares problem; return the wall time."""
-    c, _ = trim.condition(ac, **inputs)
-    n1 = ac.engine.n1_rating("MCL", c["altitude"], c["mach"], c["isa_dev"])
-    state = balance.make_state(ac, c, unknown=balance.Unknown.GAMMA, n1_pct=n1,
-                            speed_factor=balance.schedule_factor("cas", c))
+    c, _, _ = trim.condition(ac, **inputs)
+    law = SpeedLaw(TrimKind.RATED, on_mach=False, rating="MCL")
+    state = assemble(ac, c, law)
     problem = balance.Problem(ac, state)
     n = state.size
     idx = np.arange(n)

@@ -134,3 +134,34 @@ def test_rated_thrust_outside_the_rating_table_raises_numpys_error(engine):
             engine.rated_thrust_and_fuel_flow("MCL", h, m, d)
         messages.append(str(err.value))
     assert messages[0] == messages[1]
+
+
+@pytest.mark.parametrize("idle", [False, True])
+@pytest.mark.parametrize("n", [1, 29, 600])
+def test_level_state_equals_numpys_lookups(engine, idle, n):
+    """The fused engine state of a thrust-unknown trim (N1 of the thrust, thrust and
+    fuel flow there, N1 of MCR, the idle thrust) against numpy's separate lookups, bit
+    for bit, thrusts beyond the engine's range (clipped N1) included."""
+    rng = np.random.default_rng(100 + n)
+    spans = (engine.altitude_range_m, engine.mach_range, engine.isa_dev_range_K)
+    h, m, d = (rng.uniform(lo, hi, n) for lo, hi in spans)
+    compiled.set_kernel("numpy")
+    low, high = engine.thrust_limits(h, m, d)
+    f = rng.uniform(low - 0.1 * (high - low), high + 0.1 * (high - low))
+
+    def numpy_way():
+        n1 = engine.n1_for_thrust(h, m, d, f, policy="clip")
+        thrust, fuel = engine.thrust_and_fuel_flow(h, m, d, n1, policy="clip")
+        n1_mcr = engine.n1_rating("MCR", h, m, d)
+        idle_thrust = (engine.thrust(h, m, d, engine.n1_rating("IDLE", h, m, d), policy="clip")
+                       if idle else None)
+        return n1, thrust, fuel, n1_mcr, idle_thrust
+
+    ref = numpy_way()
+    compiled.set_kernel("numba")
+    got = engine.level_state(h, m, d, f, idle=idle)
+    for a, b in zip(ref, got, strict=True):
+        assert (a is None and b is None) or np.array_equal(a, b)
+    with pytest.raises(TableError):
+        engine.level_state(np.append(h, 1e5), np.append(m, 0.5), np.append(d, 0.0),
+                           np.append(f, 1e4), idle=idle)

@@ -220,6 +220,42 @@ class EngineModel:
         thrust, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
         return n1, np.asarray(thrust, dtype=float), np.asarray(fuel, dtype=float)
 
+    def level_state(self, altitude: Any, mach: Any, isa_dev: Any, thrust: Any, *,
+                    idle: bool = False
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                               FloatArray | None]:
+        """The engine state at a thrust per engine [N] (a trim with the thrust unknown).
+
+        Returns the N1 giving the thrust (:meth:`n1_for_thrust`, ``policy="clip"``), the
+        thrust [N] and fuel flow [kg/s] per engine at that N1
+        (:meth:`thrust_and_fuel_flow`, ``"clip"``), the N1 of MCR (:meth:`n1_rating`,
+        ``"raise"``) and with ``idle`` the idle thrust per engine [N] (:meth:`thrust` at
+        the idle rating's N1; else None), at flat arrays of one shape; with the compiled
+        kernels in use, in one compiled call (the same values, bit for bit).
+        """
+        altitude, mach, isa_dev, thrust = (np.asarray(x, dtype=float) for x in (
+            altitude, mach, isa_dev, thrust))
+        if (self._pair is not None and compiled.kernel_name() == "numba"
+                and altitude.ndim == 1
+                and altitude.shape == mach.shape == isa_dev.shape == thrust.shape):
+            found = engine_kernel.level_state(
+                engine_kernel.ThrustPack.of(self), self._single["n1_mcr"],
+                self._single["n1_idle"] if idle else None, self._pair, altitude, mach,
+                isa_dev, thrust)
+            if found is not None:
+                return found
+        n1 = np.asarray(self.n1_for_thrust(altitude, mach, isa_dev, thrust, policy="clip"),
+                        dtype=float)
+        n1_mcr = np.asarray(self.n1_rating("MCR", altitude, mach, isa_dev), dtype=float)
+        achieved, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
+        idle_thrust = None
+        if idle:
+            idle_thrust = np.asarray(self.thrust(
+                altitude, mach, isa_dev, self.n1_rating("IDLE", altitude, mach, isa_dev),
+                policy="clip"), dtype=float)
+        return (n1, np.asarray(achieved, dtype=float), np.asarray(fuel, dtype=float), n1_mcr,
+                idle_thrust)
+
     def fuel_flow_kg_h(self, altitude_ft: Any, mach: Any, n1_pct: Any, *,
                        isa_dev_K: Any = 0.0) -> Any:
         """Fuel flow per engine [kg/h] at altitude [ft] (:meth:`fuel_flow` in aviation units)."""

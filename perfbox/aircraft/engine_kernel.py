@@ -12,8 +12,10 @@ candidate's fuel flow.
 
 :func:`rated_thrust_and_fuel_flow` does in one compiled call what a rated trim's
 inputs take two table lookups for: the N1 of a thrust rating at (h, M, ΔISA), then the
-thrust and fuel flow at that N1, with the cells, fractions and interpolation of
-:mod:`perfbox.tables.grid_kernel` (numpy's, operation for operation).
+thrust and fuel flow at that N1; :func:`level_state` what a trim with the thrust
+unknown takes five for: the N1 of the thrust, the thrust and fuel flow there, the
+N1 of MCR, and on a path the idle thrust. Both with the cells, fractions and
+interpolation of :mod:`perfbox.tables.grid_kernel` (numpy's, operation for operation).
 
 Which path runs is the process-wide choice of :mod:`perfbox.tables.compiled`.
 """
@@ -117,6 +119,43 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     return (n1, thrust, fuel) if ok else None
 
 
+def level_state(pack: ThrustPack, mcr: Any, idle: Any, pair: Any, altitude: FloatArray,
+                mach: FloatArray, isa_dev: FloatArray, thrust: FloatArray
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                           FloatArray | None] | None:
+    """The engine state of trims with the thrust unknown, at flat points, compiled.
+
+    As ``EngineModel.n1_for_thrust`` (``policy="clip"``) of the thrust per engine
+    ``thrust`` [N], ``thrust_and_fuel_flow`` of the ``pair`` group there (``"clip"``),
+    the ``mcr`` rating group (``"raise"``) and, unless ``idle`` is None, the idle
+    thrust: the ``idle`` rating group (``"raise"``), then the pair's thrust at its N1
+    (``"clip"``), each lookup clipping as its own numpy call would.
+
+    Returns
+    -------
+    tuple or None
+        N1 [%], the thrust [N] and fuel flow [kg/s] per engine there, the N1 of MCR [%]
+        and the idle thrust per engine [N] (None without ``idle``); None when a point
+        lies outside a rating's table (the caller's numpy lookup then raises).
+    """
+    m, q = grid_kernel.packed(mcr), grid_kernel.packed(pair)
+    i = grid_kernel.packed(idle) if idle is not None else m
+    n = altitude.size
+    points = np.empty((3, n))
+    points[0], points[1], points[2] = altitude, mach, isa_dev
+    found = _compiled_level()(
+        points, np.array(thrust, dtype=float), pack.grids, pack.sizes, pack.n1, pack.values,
+        (m.grids, m.starts, m.sizes, m.inv_h, m.strides, m.offsets, m.stack, _limits(mcr)),
+        (i.grids, i.starts, i.sizes, i.inv_h, i.strides, i.offsets, i.stack,
+         _limits(idle if idle is not None else mcr)),
+        idle is not None,
+        (q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets, q.stack, _limits(pair)))
+    ok, n1, achieved, fuel, n1_mcr, idle_thrust = found
+    if not ok:
+        return None
+    return n1, achieved, fuel, n1_mcr, idle_thrust if idle is not None else None
+
+
 def _limits(group: Any) -> FloatArray:
     """A group's bounds with their tolerance (``GridGroup._limits``), (axes, 2)."""
     found = _LIMITS.get(group)
@@ -131,7 +170,7 @@ _LIMITS: weakref.WeakKeyDictionary[Any, FloatArray] = weakref.WeakKeyDictionary(
 # ------------------------------------------------------------------ compiling
 _COMPILED: list[str] = []
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_thrust_nodes", "_n1_in_nodes", "_lookup_values")
+_INLINE = ("_thrust_nodes", "_n1_in_nodes", "_lookup_values", "_in_limits")
 _FROM_GRID = ("_cell", "_locate_one", "_blend")
 """The table kernel's functions these call."""
 
@@ -157,6 +196,12 @@ def _compiled_rated() -> Callable[..., Any]:
     """The compiled :func:`_rated_points` (compiled with the other functions here)."""
     _compiled()
     return globals()["_rated_points"]
+
+
+def _compiled_level() -> Callable[..., Any]:
+    """The compiled :func:`_level_points` (compiled with the other functions here)."""
+    _compiled()
+    return globals()["_level_points"]
 
 
 # the plain functions until _compiled
@@ -303,3 +348,94 @@ def _rated_points(points: FloatArray, r_grids: FloatArray, r_starts: IntArray,
                        p_stack, frac, inv_dx, v, g, out)
         thrust[p], fuel[p] = out[0], out[1]
     return True, n1, thrust, fuel
+
+
+@_per_point
+def _in_limits(points: FloatArray, rows: int, limits: FloatArray) -> bool:
+    """Whether every point (the first ``rows`` rows of ``points``, one per axis) lies
+    within a group's bounds (``GridGroup._limits``; False for NaN)."""
+    for k in range(rows):
+        for p in range(points.shape[1]):
+            x = points[k, p]
+            if not (x >= limits[k, 0] and x <= limits[k, 1]):
+                return False
+    return True
+
+
+@_per_point
+def _pair_at(points: FloatArray, n1: FloatArray, pair: tuple[Any, ...], which: int,
+             out1: FloatArray, out2: FloatArray) -> None:
+    """The pair group at (h, M, ΔISA, ``n1``) of every point, each axis clipped when
+    some point lies outside it (one numpy lookup's clipping): its first table into
+    ``out1`` and, with ``which`` = 2, its second into ``out2``."""
+    grids, starts, sizes, inv_h, strides, offsets, stack, limits = pair
+    n = points.shape[1]
+    clip = np.zeros(4, dtype=np.bool_)
+    for p in range(n):
+        for k in range(4):
+            xk = points[k, p] if k < 3 else n1[p]
+            if not (xk >= limits[k, 0] and xk <= limits[k, 1]):
+                clip[k] = True
+    x = np.empty(4)
+    frac = np.empty(4)
+    inv_dx = np.empty(4)
+    v = np.empty(offsets.size)
+    g = np.empty((1, offsets.size))
+    out = np.empty(stack.shape[0])
+    for p in range(n):
+        for k in range(3):
+            x[k] = points[k, p]
+        x[3] = n1[p]
+        _lookup_values(x, clip, grids, starts, sizes, inv_h, strides, offsets, stack, frac,
+                       inv_dx, v, g, out)
+        out1[p] = out[0]
+        if which == 2:
+            out2[p] = out[1]
+
+
+@_per_point
+def _rating_at(points: FloatArray, rating: tuple[Any, ...], out: FloatArray) -> None:
+    """A rating group (in range at every point) at (h, M, ΔISA) into ``out``."""
+    grids, starts, sizes, inv_h, strides, offsets, stack, _ = rating
+    x = np.empty(3)
+    frac = np.empty(3)
+    inv_dx = np.empty(3)
+    v = np.empty(offsets.size)
+    g = np.empty((1, offsets.size))
+    value = np.empty(stack.shape[0])
+    no_clip = np.zeros(3, dtype=np.bool_)
+    for p in range(points.shape[1]):
+        for k in range(3):
+            x[k] = points[k, p]
+        _lookup_values(x, no_clip, grids, starts, sizes, inv_h, strides, offsets, stack,
+                       frac, inv_dx, v, g, value)
+        out[p] = value[0]
+
+
+@_per_point
+def _level_points(points: FloatArray, thrust: FloatArray, grids: FloatArray,
+                  sizes: IntArray, n1_nodes: FloatArray, values: FloatArray,
+                  mcr: tuple[Any, ...], idle: tuple[Any, ...], with_idle: bool,
+                  pair: tuple[Any, ...]) -> tuple[Any, ...]:
+    """:func:`level_state` point by point (the thrust table of :class:`ThrustPack`; the
+    groups as (grids, starts, sizes, inv_h, strides, offsets, stack, limits))."""
+    n = points.shape[1]
+    n1 = np.empty(n)
+    achieved = np.empty(n)
+    fuel = np.empty(n)
+    n1_mcr = np.empty(n)
+    idle_thrust = np.empty(n if with_idle else 0)
+    if not _in_limits(points, 3, mcr[7]) or (with_idle and not _in_limits(points, 3, idle[7])):
+        return False, n1, achieved, fuel, n1_mcr, idle_thrust
+    nodes = np.empty(n1_nodes.size)
+    for p in range(n):
+        _thrust_nodes(points[0, p], points[1, p], points[2, p], grids, sizes, values,
+                      n1_nodes.size, nodes)
+        n1[p] = _n1_in_nodes(thrust[p], nodes, n1_nodes)
+    _rating_at(points, mcr, n1_mcr)
+    _pair_at(points, n1, pair, 2, achieved, fuel)
+    if with_idle:
+        n1_idle = np.empty(n)
+        _rating_at(points, idle, n1_idle)
+        _pair_at(points, n1_idle, pair, 1, idle_thrust, idle_thrust)
+    return True, n1, achieved, fuel, n1_mcr, idle_thrust

@@ -378,22 +378,32 @@ def _newton(problem: Problem, x0: FloatArray, method: Method, fallback: bool
     return x, residual, converged, sol.iterations
 
 
-def _level_engine(aircraft: Aircraft, s: TrimInputs, thrust: FloatArray
-                  ) -> tuple[FloatArray, FloatArray, BoolArray]:
-    """N1, fuel flow and the above-MCR flag of level trims at a total thrust."""
+def _level_engine(aircraft: Aircraft, s: TrimInputs, thrust: FloatArray, idle: bool
+                  ) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray | None]:
+    """N1, fuel flow and the above-MCR flag of trims at a total thrust, and with ``idle``
+    the total idle thrust (else None)."""
     count = aircraft.engine_spec.count
     engine = aircraft.engine
     per_engine = thrust / count
-    n1 = engine.n1_for_thrust(s.altitude, s.mach, s.isa_dev, per_engine, policy="clip")
-    n1_mcr = engine.n1_rating("MCR", s.altitude, s.mach, s.isa_dev)
-    both = getattr(engine, "thrust_and_fuel_flow", None)
-    if both is None:
-        achieved = engine.thrust(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
-        fuel = engine.fuel_flow(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
+    state = getattr(engine, "level_state", None)
+    if state is not None:
+        n1, achieved, fuel, n1_mcr, idle_thrust = state(s.altitude, s.mach, s.isa_dev,
+                                                        per_engine, idle=idle)
     else:
-        achieved, fuel = both(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
+        n1 = engine.n1_for_thrust(s.altitude, s.mach, s.isa_dev, per_engine, policy="clip")
+        n1_mcr = engine.n1_rating("MCR", s.altitude, s.mach, s.isa_dev)
+        both = getattr(engine, "thrust_and_fuel_flow", None)
+        if both is None:
+            achieved = engine.thrust(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
+            fuel = engine.fuel_flow(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
+        else:
+            achieved, fuel = both(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
+        idle_thrust = None if not idle else np.asarray(engine.thrust(
+            s.altitude, s.mach, s.isa_dev, engine.n1_rating("IDLE", s.altitude, s.mach,
+                                                            s.isa_dev), policy="clip"))
     limit = (n1 > n1_mcr + 1e-9) | (per_engine > achieved * (1 + 1e-9) + 1e-6)
-    return n1, count * np.asarray(fuel, dtype=float), limit
+    total_idle = None if idle_thrust is None else count * np.asarray(idle_thrust, dtype=float)
+    return n1, count * np.asarray(fuel, dtype=float), limit, total_idle
 
 
 def solve_trim(
@@ -454,12 +464,9 @@ def solve_trim(
     else:
         thrust = third
     if s.unknown is Unknown.THRUST:
-        n1, fuel, n1_limit = _level_engine(aircraft, s, thrust)
-        if np.any(gamma != 0.0):  # a path: is the thrust below idle?
-            idle = aircraft.engine_spec.count * np.asarray(aircraft.engine.thrust(
-                s.altitude, s.mach, s.isa_dev,
-                aircraft.engine.n1_rating("IDLE", s.altitude, s.mach, s.isa_dev),
-                policy="clip"), dtype=float)
+        path = bool(np.any(gamma != 0.0))  # a path: is the thrust below idle?
+        n1, fuel, n1_limit, idle = _level_engine(aircraft, s, thrust, path)
+        if idle is not None:
             below_idle = thrust < idle
     else:
         n1 = s.n1_pct
