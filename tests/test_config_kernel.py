@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from kernel_compare import both as _both
 
 import perfbox
 from perfbox.aircraft.configuration import Configuration
@@ -36,16 +37,6 @@ SETTINGS_DEG = (0.0, 1.0, 8.0, 20.0, 30.0, 45.0)
 @pytest.fixture(scope="module")
 def ac():
     return perfbox.load_aircraft("crj700")
-
-
-def _both(solve):
-    """``solve()`` with the numpy path and with the kernel."""
-    pytest.importorskip("numba")
-    kernel.set_kernel("numpy")
-    ref = solve()
-    kernel.set_kernel("numba")
-    fast = solve()
-    return ref, fast
 
 
 def _identical(ref, fast):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from kernel_compare import both as _both
 
 import perfbox
 from perfbox.errors import EnvelopeError, TableError
@@ -23,14 +24,6 @@ pytestmark = pytest.mark.usefixtures("kernel_choice")
 @pytest.fixture(scope="module")
 def engine():
     return perfbox.load_aircraft("crj700").engine
-
-
-def _both(func):
-    out = []
-    for name in ("numpy", "numba"):
-        compiled.set_kernel(name)
-        out.append(func())
-    return out
 
 
 def _points(engine, n: int, seed: int, outside: bool):

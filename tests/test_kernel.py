@@ -18,6 +18,7 @@ import sys
 
 import numpy as np
 import pytest
+from kernel_compare import both as _both
 
 import perfbox
 from perfbox.errors import PerfboxError
@@ -34,16 +35,6 @@ pytestmark = pytest.mark.usefixtures("kernel_choice")
 @pytest.fixture(scope="module")
 def ac():
     return perfbox.load_aircraft("crj700")
-
-
-def _both(solve):
-    """``solve()`` with the numpy path and with the kernel."""
-    pytest.importorskip("numba")
-    kernel.set_kernel("numpy")
-    ref = solve()
-    kernel.set_kernel("numba")
-    fast = solve()
-    return ref, fast
 
 
 def _agree(ref, fast, names):

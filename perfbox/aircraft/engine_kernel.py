@@ -168,16 +168,12 @@ _LIMITS: weakref.WeakKeyDictionary[Any, FloatArray] = weakref.WeakKeyDictionary(
 
 
 # ------------------------------------------------------------------ compiling
-_COMPILED: list[str] = []
+_per_point = compiled.PerPoint()  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_thrust_nodes", "_n1_in_nodes", "_lookup_values", "_in_limits")
 _FROM_GRID = ("_cell", "_locate_one", "_blend")
 """The table kernel's functions these call."""
 
-
-def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
-    _COMPILED.append(func.__name__)
-    return func
 
 
 def _compiled() -> Callable[..., Any]:
@@ -185,7 +181,7 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         grid_kernel._compiled()
-        compiled.jit_functions(globals(), _COMPILED, _INLINE,
+        compiled.jit_functions(globals(), _per_point.names, _INLINE,
                                imported={name: getattr(grid_kernel, name)
                                          for name in _FROM_GRID})
         _driver = globals()["_n1_points"]

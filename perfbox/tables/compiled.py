@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import os
+from collections.abc import Callable
 from typing import Any
 
 from perfbox.errors import PerfboxError
@@ -85,6 +86,19 @@ def kernel_name() -> str:
     if name == "auto":
         return "numba" if numba_available() else "numpy"
     return name
+
+
+class PerPoint:
+    """A kernel module's marker of its per-point functions: ``@marker`` on a function
+    lists its name in :attr:`names`, which :func:`jit_functions` compiles (the
+    functions stay plain Python until then)."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+
+    def __call__(self, func: Callable[..., Any]) -> Callable[..., Any]:
+        self.names.append(func.__name__)
+        return func
 
 
 def jit_functions(namespace: dict[str, Any], names: list[str], inline: tuple[str, ...],

@@ -99,21 +99,17 @@ def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
 
 
 # ------------------------------------------------------------------ compiling
-_COMPILED: list[str] = []
+_per_point = compiled.PerPoint()  # the per-point functions, compiled on first use
 _INLINE = ("_cell", "_locate_one", "_inside_one", "_blend")
 _driver: Callable[..., Any] | None = None
 
-
-def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
-    _COMPILED.append(func.__name__)
-    return func
 
 
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_interpolate`, compiled (or loaded from numba's cache) once."""
     global _driver
     if _driver is None:
-        compiled.jit_functions(globals(), _COMPILED, _INLINE)
+        compiled.jit_functions(globals(), _per_point.names, _INLINE)
         _driver = globals()["_interpolate"]
     return _driver
 

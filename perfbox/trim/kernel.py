@@ -326,7 +326,7 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
     return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
 
 
-_COMPILED: list[str] = []  # the per-point functions, compiled on first use
+_per_point = compiled.PerPoint()  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
            "_winglet", "_table_values", "_angles", "_combined",
@@ -340,11 +340,6 @@ added about 3 s more to the first compile (measured, on a two-core machine) for 
 less time in the configured iterations."""
 
 
-def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Mark a function for numba (:func:`_compiled`)."""
-    _COMPILED.append(func.__name__)
-    return func
-
 
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once
@@ -353,7 +348,7 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         grid_kernel._compiled()
-        compiled.jit_functions(globals(), _COMPILED, _INLINE, imported={
+        compiled.jit_functions(globals(), _per_point.names, _INLINE, imported={
             name: getattr(grid_kernel, name)
             for name in ("_cell", "_locate_one", "_inside_one", "_blend")})
         _driver = globals()["_newton_points"]

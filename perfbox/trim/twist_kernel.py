@@ -162,7 +162,7 @@ _EMPTY = _Engine(1.0, engine_kernel.ThrustPack([np.zeros(2)] * 3, np.zeros(2),
 
 
 # ------------------------------------------------------------------ compiling
-_COMPILED: list[str] = []
+_per_point = compiled.PerPoint()  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_vertex", "_objective", "_candidate")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
@@ -173,10 +173,6 @@ _FROM_ENGINE = ("_thrust_nodes", "_n1_in_nodes")
 """The N1 kernel's functions they call (:mod:`perfbox.aircraft.engine_kernel`)."""
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 
-
-def _per_point(func: Callable[..., Any]) -> Callable[..., Any]:
-    _COMPILED.append(func.__name__)
-    return func
 
 
 def _compiled() -> Callable[..., Any]:
@@ -189,7 +185,7 @@ def _compiled() -> Callable[..., Any]:
         imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
         imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
         imported.update({name: getattr(engine_kernel, name) for name in _FROM_ENGINE})
-        compiled.jit_functions(globals(), _COMPILED, _INLINE, imported=imported)
+        compiled.jit_functions(globals(), _per_point.names, _INLINE, imported=imported)
         _driver = globals()["_search_points"]
     return _driver
 
