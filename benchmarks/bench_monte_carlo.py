@@ -1,16 +1,24 @@
 """Monte Carlo studies at scale: whole-process time, scaling, workers, peak memory.
 
-Run with plain Python from the repository root::
+Run with plain Python (the cases run with cwd = the temporary directory)::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_monte_carlo.py [--sizes 1000 10000] [--full]
+    python benchmarks/bench_monte_carlo.py --no-real --stand-in-sizes 10000 \
+        --skip-controls --against /path/to/other/checkout --rounds 2
 
 Every case runs in a fresh interpreter (``--case``), so that its wall time
 includes the start-up, the study check, the sampling, the flights on the
 worker pool, the Parquet chunks, the statistics, the figures and the report.
-Its peak memory is that of the whole process tree (the run and its workers,
-their resident sizes summed, sampled every 0.1 s with psutil), beside the
-peaks of the run alone and of its largest worker (``ru_maxrss``; a spawned
-worker's can count the run's own pages at the instant it was forked).
+Its peak memory is that of the whole process tree (the run, its workers and the
+processes forked to draw the figures), sampled every 0.1 s with psutil, given
+twice: the resident sizes summed (RSS, which counts a page shared by several
+processes in each: the libraries, and the pages a forked process shares with
+its parent) and the proportional sizes summed (PSS, which counts a shared page
+once, split among the processes that map it: the physical memory the tree
+uses; Linux only, else NaN). Beside them, the peaks of the run alone and of its
+largest child (``ru_maxrss``, RSS; a forked child's counts the run's pages it
+shares). ``--against DIR`` runs every case also with the perfbox of another
+checkout (``PYTHONPATH``), alternating, ``--rounds`` times each (best of).
 
 Cases:
 
@@ -122,12 +130,41 @@ def case_cpu(processes: int, flights: int) -> dict:
     return {"seconds": max(seconds)}
 
 
-def _spawn(*args: str) -> dict:
-    """Run a case in a fresh interpreter; add the peak resident size of its process tree."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", MPLBACKEND="Agg")
-    proc = subprocess.Popen([sys.executable, __file__, "--case", *args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    tree_peak = 0.0
+def _tree_sizes(members: list) -> tuple[float, float]:
+    """The resident (RSS) and proportional (PSS) sizes of processes, summed [MB].
+
+    RSS counts a page shared by several processes (the libraries, the pages a forked
+    process shares with its parent until either writes them) in each of them; PSS
+    counts such a page once, split among the processes that map it, so the PSS of
+    the tree is the physical memory it uses. PSS is read where the system gives it
+    (Linux); elsewhere it is NaN."""
+    rss = pss = 0.0
+    for member in members:
+        try:
+            info = member.memory_full_info()
+        except Exception:  # a process that ended, or no PSS on this system
+            try:
+                rss += member.memory_info().rss
+            except Exception:
+                pass
+            pss = float("nan")
+            continue
+        rss += info.rss
+        pss += getattr(info, "pss", float("nan"))
+    return rss / 2**20, pss / 2**20
+
+
+def _spawn(*args: str, tree: Path = ROOT) -> dict:
+    """Run a case in a fresh interpreter importing perfbox from ``tree``; add the peak
+    resident (RSS) and proportional (PSS) sizes of its process tree, summed over the
+    run and its workers (including the processes forked to draw the figures)."""
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1",
+               OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--case",
+                             *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tempfile.gettempdir())
+    tree_rss = tree_pss = 0.0
     try:
         import psutil  # optional: the benchmark's own need
     except ImportError:
@@ -136,8 +173,9 @@ def _spawn(*args: str) -> dict:
         parent = psutil.Process(proc.pid)
         while proc.poll() is None:
             try:
-                members = [parent, *parent.children(recursive=True)]
-                tree_peak = max(tree_peak, sum(m.memory_info().rss for m in members) / 2**20)
+                rss, pss = _tree_sizes([parent, *parent.children(recursive=True)])
+                tree_rss = max(tree_rss, rss)
+                tree_pss = max(tree_pss, pss)
             except psutil.Error:
                 pass
             time.sleep(0.1)
@@ -145,20 +183,38 @@ def _spawn(*args: str) -> dict:
     if proc.returncode:
         raise RuntimeError(f"case {args} failed:\n{err}")
     result = json.loads(out.strip().splitlines()[-1])
-    result["tree_mb"] = tree_peak if psutil is not None else float("nan")
+    nan = float("nan")
+    result["tree_mb"] = tree_rss if psutil is not None else nan
+    result["tree_pss_mb"] = tree_pss if psutil is not None else nan
     return result
 
 
-def _row(n: int, workers: int, r: dict, what: str) -> str:
-    return (f"{what:<9} {n:>10,} {workers:>3} {r['seconds']:>8.1f} "
+def _best(*args: str, trees: list[Path], rounds: int) -> dict[Path, dict]:
+    """Each tree's case, ``rounds`` times alternating between the trees; per tree the
+    round of the shortest wall time, with the smallest peaks over its rounds."""
+    runs: dict[Path, list[dict]] = {tree: [] for tree in trees}
+    for _ in range(rounds):
+        for tree in trees:
+            runs[tree].append(_spawn(*args, tree=tree))
+    best = {}
+    for tree, results in runs.items():
+        chosen = dict(min(results, key=lambda r: r["seconds"]))
+        for key in ("tree_mb", "tree_pss_mb", "rss_mb", "child_rss_mb"):
+            chosen[key] = min(r[key] for r in results)
+        best[tree] = chosen
+    return best
+
+
+def _row(n: int, workers: int, r: dict, what: str, tree: str = "") -> str:
+    return (f"{what:<9} {tree:<6} {n:>10,} {workers:>3} {r['seconds']:>8.1f} "
             f"{1e3 * r['seconds'] / n:>9.3f} {r['before_s']:>7.1f} {r['flights_s']:>8.1f} "
-            f"{r['after_s']:>7.1f} {r['tree_mb']:>8.0f} {r['rss_mb']:>7.0f} "
-            f"{r['child_rss_mb']:>7.0f} {r['failures']:>6}")
+            f"{r['after_s']:>7.1f} {r['tree_mb']:>8.0f} {r['tree_pss_mb']:>8.0f} "
+            f"{r['rss_mb']:>7.0f} {r['child_rss_mb']:>7.0f} {r['failures']:>6}")
 
 
-HEADER = (f"{'fly_batch':<9} {'scenarios':>10} {'wk':>3} {'wall [s]':>8} {'ms/scen.':>9} "
-          f"{'pre [s]':>7} {'fly [s]':>8} {'post [s]':>7} {'tree MB':>8} {'run MB':>7} "
-          f"{'wkr MB':>7} {'not ok':>6}")
+HEADER = (f"{'fly_batch':<9} {'tree':<6} {'scenarios':>10} {'wk':>3} {'wall [s]':>8} "
+          f"{'ms/scen.':>9} {'pre [s]':>7} {'fly [s]':>8} {'post [s]':>7} {'RSS MB':>8} "
+          f"{'PSS MB':>8} {'run MB':>7} {'wkr MB':>7} {'not ok':>6}")
 
 
 def _scaling(label: str, timings: dict[int, float]) -> None:
@@ -189,6 +245,10 @@ def main() -> None:
                         help="sizes of the pipeline-alone cases (default: --sizes)")
     parser.add_argument("--no-real", action="store_true",
                         help="only the pipeline with the stand-in fly_batch")
+    parser.add_argument("--against", type=Path, help="another checkout whose perfbox is "
+                        "measured side by side (each case alternately in both)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="alternating rounds per case (best of)")
     parser.add_argument("--case", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
@@ -198,10 +258,20 @@ def main() -> None:
         print(json.dumps(cases[kind](*values)))
         return
 
+    trees = [ROOT, *([args.against.resolve()] if args.against else [])]
+    names = {ROOT: "this", **({trees[1]: "other"} if args.against else {})}
     print(f"cores: {os.cpu_count()}, OMP_NUM_THREADS=1, study winglet_climb_mc "
           "(3 strategies), whole process per case; pre = before the first flight, post = "
-          "after the last chunk (statistics, figures, results.csv, report); tree = peak "
-          "resident size of the run and its workers together")
+          "after the last chunk (statistics, figures, results.csv, report). Peak memory of "
+          "the run and its workers (and the processes forked to draw the figures) "
+          "together, sampled every 0.1 s: RSS MB sums their resident sizes (a page "
+          "shared by several processes, a library or a forked process's pages, counts in "
+          "each), PSS MB their proportional sizes (a shared page counted once: the "
+          "physical memory used); run MB and wkr MB are the run's and its largest "
+          "child's own peak (ru_maxrss, RSS)")
+    if args.against:
+        print(f"this = {ROOT}, other = {trees[1]}; best of {args.rounds} alternating "
+              "round(s) (shortest wall time; smallest peaks)")
     if not args.skip_controls:
         for flights, job in ((0, "a pure-Python loop"), (1, "fly_batch of 900 climbs")):
             alone = _spawn("cpu", "1", str(flights))["seconds"]
@@ -212,24 +282,32 @@ def main() -> None:
     sizes = sorted(set(args.sizes) | ({100_000} if args.full else set()))
     print(HEADER)
     real, fake, runs = {}, {}, {}
+
+    def case(what: str, n: int, workers: int, *extra: str, note: str = "") -> dict:
+        best = _best("study", str(n), str(workers), *extra, trees=trees, rounds=args.rounds)
+        for tree in trees:
+            print(_row(n, workers, best[tree], what, names[tree]) + note, flush=True)
+        if args.against:
+            this, other = best[ROOT], best[trees[1]]
+            print(f"{'':<9} this/other: wall x{this['seconds'] / other['seconds']:.2f}, "
+                  f"RSS x{this['tree_mb'] / other['tree_mb']:.2f}, "
+                  f"PSS x{this['tree_pss_mb'] / other['tree_pss_mb']:.2f}, "
+                  f"run x{this['rss_mb'] / other['rss_mb']:.2f}", flush=True)
+        return best[ROOT]
+
     m = args.one_worker or sizes[-1]
     if not args.no_real:
         for n in sizes:
-            runs[n] = r = _spawn("study", str(n), "2")
+            runs[n] = r = case("real", n, 2)
             real[n] = r["seconds"]
-            print(_row(n, 2, r, "real"), flush=True)
         if m not in real:
-            runs[m] = r = _spawn("study", str(m), "2")
-            print(_row(m, 2, r, "real"), flush=True)
-        one = _spawn("study", str(m), "1")
-        print(_row(m, 1, one, "real"), flush=True)
+            runs[m] = case("real", m, 2)
+        one = case("real", m, 1)
     for n in sorted(args.stand_in_sizes or sizes):
-        r = _spawn("study", str(n), "2", "1")
-        fake[n] = r["seconds"]
-        print(_row(n, 2, r, "stand-in"), flush=True)
-    big = _spawn("study", str(args.stream), "2", "1", str(args.stream_chunk))
-    print(_row(args.stream, 2, big, "stand-in") + f"  (chunks of {args.stream_chunk:,}, "
-          f"{big['out_mb']:.0f} MB written)", flush=True)
+        fake[n] = case("stand-in", n, 2, "1")["seconds"]
+    big = case("stand-in", args.stream, 2, "1", str(args.stream_chunk),
+               note=f"  (chunks of {args.stream_chunk:,})")
+    print(f"{args.stream:,} scenarios: {big['out_mb']:.0f} MB written")
     if not args.no_real:
         print(f"speed-up 2 workers / 1 at {m:,}: {one['seconds'] / runs[m]['seconds']:.2f}x "
               f"whole process, {one['flights_s'] / runs[m]['flights_s']:.2f}x the flights")

@@ -133,7 +133,7 @@ def figures(study: Study, columns: ResultColumns, analysis: Analysis,
     bars only when an input varies; each Δ% against each input is the study's own
     ``delta_inputs`` figure)."""
     colors = strategy_colors(study.strategies)
-    samples = {f"{m.label} [%]": {s: _finite(columns.column(s, m.pct_col))
+    samples = {f"{m.label} [%]": {s: columns.column(s, m.pct_col)  # the figure drops NaNs
                                   for s in strategies} for m in metrics}
     out = FigureSet()
     out.add("strategy_distributions", lambda: plots.distributions_figure(samples, colors),
@@ -157,10 +157,6 @@ def figures(study: Study, columns: ResultColumns, analysis: Analysis,
             out.add("sensitivity", lambda: plots.sensitivity_figure(
                 table, value_columns=values, panel="panel"), weight=table["panel"].nunique())
     return out
-
-
-def _finite(values: np.ndarray) -> np.ndarray:
-    return values[np.isfinite(values)]
 
 
 def sections(analysis: Analysis, figure_names: Sequence[str]) -> list[ReportSection]:

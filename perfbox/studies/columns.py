@@ -21,8 +21,11 @@ study).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import mmap
+import sys
+from collections.abc import MutableMapping, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -50,6 +53,36 @@ FAILURE_COLUMNS = ("scenario_id", "strategy", "status", "error")
 FIGURE_SCENARIOS = 20_000
 """Scenarios the study figures draw at most (an evenly spaced subset beyond)."""
 _NOT_INPUTS = {"run_id", "scenario_id", "strategy", "status", "error"}
+MAPPED_BYTES = 1 << 20
+"""Columns of at least this size [bytes] are each held in an anonymous memory map."""
+_Key = TypeVar("_Key")
+
+
+def column_array(n: int, fill: float | bool, dtype: npt.DTypeLike = np.float64) -> npt.NDArray:
+    """``n`` values ``fill`` of ``dtype``, in an anonymous memory map of their own when
+    they take at least :data:`MAPPED_BYTES`: freeing the array returns its pages to the
+    system at once, whereas the heap may keep them (an allocator that has raised its
+    mapping threshold serves such sizes from the heap, and a heap gives back only the
+    pages at its top). The values are those of ``numpy.full``."""
+    kind = np.dtype(dtype)
+    size = n * kind.itemsize
+    if size < MAPPED_BYTES:
+        return np.full(n, fill, dtype=kind)
+    if sys.platform == "win32":
+        buffer = mmap.mmap(-1, size)
+    else:
+        buffer = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    array = np.frombuffer(buffer, dtype=kind, count=n)
+    array[:] = fill
+    return array
+
+
+def _column(store: MutableMapping[_Key, FloatArray], key: _Key, n: int) -> FloatArray:
+    """``store[key]``, a column of NaN made on first use."""
+    array = store.get(key)
+    if array is None:
+        array = store[key] = column_array(n, np.nan)
+    return array
 
 
 class _Input:
@@ -66,7 +99,8 @@ class _Input:
                 self.constant = float(values[0])
             if np.all(values == self.constant):  # (NaN never equals: an array)
                 return
-            self.array = np.full(self.n, np.nan if self.constant is None else self.constant)
+            self.array = column_array(self.n, np.nan if self.constant is None
+                                      else self.constant)
         self.array[positions] = values
 
     def values(self, positions: npt.NDArray[np.intp] | None = None) -> FloatArray:
@@ -186,13 +220,13 @@ class Collector:
         self.metrics = tuple(metrics)
         self.strategies = tuple(strategies)
         self.reference = reference
-        self.ok = {s: np.zeros(n, dtype=bool) for s in strategies}
+        self.ok = {s: column_array(n, False, bool) for s in strategies}
         self.values: dict[tuple[str, str], FloatArray] = {}
         for strategy in strategies:
             names = ([m.column for m in metrics] if strategy == reference else
                      [c for m in metrics for c in (m.delta_col, m.pct_col)])
             for name in names:
-                self.values[(strategy, name)] = np.full(n, np.nan)
+                self.values[(strategy, name)] = column_array(n, np.nan)
         self.inputs: dict[str, _Input] = {}
         self.trip: dict[tuple[str, str], FloatArray] = {}
         self.twist_held: dict[str, FloatArray] = {}
@@ -222,7 +256,7 @@ class Collector:
             held = frame[TWIST_OUTPUTS[0]].to_numpy(float)
             for name in self.strategies:
                 rows = strategy == name
-                array = self.twist_held.setdefault(name, np.full(self.n, np.nan))
+                array = _column(self.twist_held, name, self.n)
                 array[ids[rows]] = np.where(status[rows] == "ok", held[rows], np.nan)
         if "delay_status" in frame:
             self._add_delay(frame, ids, strategy, status)
@@ -252,7 +286,7 @@ class Collector:
             at = ids[rows]
             ok = status[rows] == "ok"
             for column in (own if name == self.reference else [*own, *deltas]):
-                array = self.trip.setdefault((name, column), np.full(self.n, np.nan))
+                array = _column(self.trip, (name, column), self.n)
                 values = frame[column].to_numpy(float)[rows]
                 array[at] = np.where(ok, values, np.nan) if column in own else values
 
@@ -266,10 +300,10 @@ class Collector:
             rows = strategy == name
             at = ids[rows]
             ok = status[rows] == "ok"
-            flag = self.delay.setdefault((name, "delay_ok"), np.full(self.n, np.nan))
+            flag = _column(self.delay, (name, "delay_ok"), self.n)
             flag[at] = np.where(ok, delay_ok[rows].astype(float), np.nan)
             for column in numeric:
-                array = self.delay.setdefault((name, column), np.full(self.n, np.nan))
+                array = _column(self.delay, (name, column), self.n)
                 values = frame[column].to_numpy(float)[rows]
                 array[at] = np.where(ok & delay_ok[rows], values, np.nan)
 

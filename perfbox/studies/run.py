@@ -340,6 +340,30 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
              n: int, directory: Path | None, progress: Progress | None, workers: int = 1,
              executor: str = "local", scheduler: str | None = None) -> StudyResult:
     """Fly the chunks (reusing the stored ones), compare, report (see :func:`run_study`)."""
+    columns, chunks, kept = _collect(definition, aircraft, fly_batch, sampler, n, directory,
+                                     progress, workers, executor, scheduler)
+    notes: list[str] = []
+    histories = _example_histories(fly_batch, aircraft, definition, sampler, columns,
+                                   directory, notes, kept=kept)
+    sampler.release()  # every scenario is drawn: the Latin hypercube's memory is freed
+    tables = _tables_and_figures(definition, columns, histories, notes)
+    # The result columns are freed before the final files are written and the figures
+    # drawn (in processes forked from this one): the figures hold what they draw.
+    del columns
+    result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, histories=histories,
+                         out=directory, notes=tuple(notes), workers=workers, **tables)
+    if directory is not None:
+        result.write(directory)
+    return result
+
+
+def _collect(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: ScenarioSampler,
+             n: int, directory: Path | None, progress: Progress | None, workers: int,
+             executor: str, scheduler: str | None
+             ) -> tuple[ResultColumns, Callable[[], Iterator[pd.DataFrame]],
+                        Mapping[int, pd.DataFrame]]:
+    """Fly the chunks and keep their columns; return them, the results' chunks in scenario
+    order (read back from ``directory``, else held) and the histories kept by run id."""
     metrics = study_metrics(definition)
     sampler.prepare()  # a Latin hypercube is drawn before the columns take their memory
     collector = Collector(n, definition.strategies, definition.reference, metrics,
@@ -365,7 +389,6 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
     stream_chunks(definition, aircraft, flown, sampler, directory, on_chunk=on_chunk,
                   progress=progress, workers=workers, executor=executor,
                   scheduler=scheduler, n=n)
-    columns = collector.finish()
     order = sorted(firsts)
     k = len(definition.strategies)
 
@@ -379,33 +402,32 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
                                 reference=definition.reference).reset_index(drop=True)
             yield frame if list(frame.columns) == widest else frame.reindex(columns=widest)
 
-    notes: list[str] = []
-    histories = _example_histories(fly_batch, aircraft, definition, sampler, columns,
-                                   directory, notes,
-                                   kept=flown.kept if isinstance(flown, _KeepHistories) else {})
+    return (collector.finish(), chunks,
+            flown.kept if isinstance(flown, _KeepHistories) else {})
+
+
+def _tables_and_figures(definition: Study, columns: ResultColumns,
+                        histories: pd.DataFrame | None, notes: list[str]) -> dict[str, Any]:
+    """The summary, failures, figures, analysis and report tables of a study's columns
+    (the :class:`StudyResult` fields of those names)."""
+    metrics = study_metrics(definition)
     compared = compared_strategies(definition)
-    summary = summarize_columns(columns, metrics, compared)
     figures = _figures(definition, columns, histories, notes)
     analysed = None
     if definition.report.uncertainty:
         analysed = analysis.analyse(definition, columns, metrics, compared)
         figures.update(analysis.figures(definition, columns, analysed, metrics, compared))
-    baseline = report.baseline_from_values(
-        {m.column: columns.column(definition.reference, m.column) for m in metrics})
-    trip = (report.trip_table(columns.trip, definition.strategies, definition.reference)
-            if columns.trip else None)
-    twist_limit = (report.twist_limit_table(columns.twist_held, definition.strategies)
-                   if columns.twist_held else None)
-    delay = (report.delay_table(columns.delay, definition.strategies)
-             if columns.delay else None)
-    result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, summary=summary,
-                         failures=columns.failures, figures=figures, histories=histories,
-                         out=directory, notes=tuple(notes), analysis=analysed,
-                         baseline=baseline, trip=trip, twist_limit=twist_limit,
-                         workers=workers, delay=delay)
-    if directory is not None:
-        result.write(directory)
-    return result
+    return {
+        "summary": summarize_columns(columns, metrics, compared),
+        "failures": columns.failures, "figures": figures, "analysis": analysed,
+        "baseline": report.baseline_from_values(
+            {m.column: columns.column(definition.reference, m.column) for m in metrics}),
+        "trip": (report.trip_table(columns.trip, definition.strategies, definition.reference)
+                 if columns.trip else None),
+        "twist_limit": (report.twist_limit_table(columns.twist_held, definition.strategies)
+                        if columns.twist_held else None),
+        "delay": (report.delay_table(columns.delay, definition.strategies)
+                  if columns.delay else None)}
 
 
 def _kept_inputs(study: Study) -> set[str]:
@@ -535,10 +557,11 @@ def _figures(study: Study, columns: ResultColumns, histories: pd.DataFrame | Non
         notes.append(f"The distribution, box and input figures draw {len(ids):,} of the "
                      f"{columns.n:,} scenarios, evenly spaced; the tables use every scenario.")
     results = columns.frame(ids)
+    total = columns.n
     panels = len(metrics) * len(compared)
     compared_bars = [m for m in metrics if m.key in ("time", "fuel", "distance")]
     figures.add("delta_pct_bars", lambda: figs.delta_bars_figure(
-        results, compared_bars, compared, max_scenarios=bars, total=columns.n, **common),
+        results, compared_bars, compared, max_scenarios=bars, total=total, **common),
         weight=len(compared_bars) * len(compared))
     figures.add("delta_distributions", lambda: figs.delta_distribution_figure(
         results, metrics, compared, **common), weight=panels)
@@ -556,6 +579,6 @@ def _figures(study: Study, columns: ResultColumns, histories: pd.DataFrame | Non
     if study.kind is StudyKind.CLIMB_CRUISE:
         fuel_time = [m for m in metrics if m.key in ("fuel", "time")]
         figures.add("delta_fuel_time", lambda: figs.delta_bars_figure(
-            results, fuel_time, compared, max_scenarios=bars, total=columns.n,
+            results, fuel_time, compared, max_scenarios=bars, total=total,
             percent=False, **common), weight=len(fuel_time) * len(compared))
     return figures

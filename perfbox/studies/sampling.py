@@ -333,6 +333,10 @@ class ScenarioSampler:
                 and (study.random_fields or study.wind_error is not None)):
             self._lhs = lhs_design(study, self.n)
 
+    def release(self) -> None:
+        """Free what :meth:`prepare` drew (a later block draws it again, the same)."""
+        self._lhs = None
+
     def block(self, first: int, stop: int) -> pd.DataFrame:
         """Scenarios ``first`` to ``stop`` (excluded), index ``scenario_id``.
 
