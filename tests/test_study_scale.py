@@ -27,6 +27,7 @@ from perfbox.studies.report import metrics_for, summarize
 from perfbox.studies.run import load_study, run_study, sample_scenarios
 from perfbox.studies.sampling import ScenarioSampler
 from perfbox.studies.spec import WindError
+from perfbox.studies.uncertainty import LatinHypercube
 
 
 def _study(method: str, **extra) -> dict:
@@ -99,6 +100,55 @@ def test_qmc_blocks_are_scipys_sequence(engine):
     frame = ScenarioSampler(study).block(40, 64)
     assert (frame["cas2_kt"].to_numpy() - 260) / 60 == pytest.approx(u[40:, 0], abs=1e-12)
     assert (frame["mass_kg"].to_numpy() - 28000) / 5000 == pytest.approx(u[40:, 1], abs=1e-12)
+
+
+@pytest.mark.parametrize(("n", "d", "seed"), [(1, 1, 0), (7, 3, 15), (1000, 10, 15),
+                                          (4099, 2, 99)])
+def test_latin_hypercube_rows_are_scipys_design_bit_for_bit(n, d, seed):
+    """LatinHypercube (the strata kept, the uniforms drawn again by rows) gives exactly
+    scipy.stats.qmc.LatinHypercube(d, rng=Generator(PCG64(seed))).random(n), whole and
+    in blocks of 333 rows, with its ranks in 4 bytes."""
+    expected = qmc.LatinHypercube(d, rng=np.random.Generator(np.random.PCG64(seed))).random(n)
+    design = LatinHypercube(n, d, seed)
+    assert design.ranks.dtype == np.int32
+    assert np.array_equal(design.rows(0, n), expected)
+    blocks = [design.rows(a, min(a + 333, n)) for a in range(0, n, 333)]
+    assert np.array_equal(np.vstack(blocks), expected)
+    assert np.array_equal(design.rows(n // 2, n // 2 + 1), expected[n // 2:n // 2 + 1])
+
+
+def test_lhs_blocks_are_scipys_latin_hypercube_and_released_drawn_again():
+    """The uniform fields of an LHS study are scipy's Latin hypercube of dimension d
+    seeded with PCG64(seed), mapped linearly (to 1e-12 of the range); a sampler that
+    released its design draws the same rows again."""
+    raw = small_study(n_scenarios=64)
+    raw["scenario"]["cruise_alt_ft"] = 33000
+    raw["sampling"] = {"method": "lhs"}
+    study = load_study(raw, aircraft=AIRCRAFT)
+    u = qmc.LatinHypercube(2, rng=np.random.Generator(np.random.PCG64(study.seed))).random(64)
+    sampler = ScenarioSampler(study)
+    frame = sampler.block(40, 64)
+    assert (frame["cas2_kt"].to_numpy() - 260) / 60 == pytest.approx(u[40:, 0], abs=1e-12)
+    assert (frame["mass_kg"].to_numpy() - 28000) / 5000 == pytest.approx(u[40:, 1], abs=1e-12)
+    sampler.release()
+    pd.testing.assert_frame_equal(sampler.block(40, 64), frame)
+
+
+@pytest.mark.parametrize(("n", "fill", "dtype"), [(3, np.nan, float), (200_000, np.nan, float),
+                                                  (200_000, 2.5, float),
+                                                  (2_000_000, False, bool)])
+def test_column_arrays_equal_numpy_full_and_are_writable(n, fill, dtype):
+    """column_array equals numpy.full (below and above MAPPED_BYTES: 1 MiB) and can be
+    written; a large one lives in its own memory map (its base is not a numpy array)."""
+    array = result_columns.column_array(n, fill, dtype)
+    expected = np.full(n, fill, dtype=dtype)
+    assert array.dtype == expected.dtype
+    assert np.array_equal(array, expected, equal_nan=dtype is float)
+    array[n // 2] = 1
+    expected[n // 2] = 1
+    assert np.array_equal(array, expected, equal_nan=dtype is float)
+    large = n * np.dtype(dtype).itemsize >= result_columns.MAPPED_BYTES
+    assert (array.base is not None) == large
 
 
 # ------------------------------------------------------------------------ wind error

@@ -13,6 +13,9 @@ completion order. A study that descends to a destination also keeps the trip
 quantities (:data:`perfbox.studies.report.TRIP_VALUES`) of every strategy and
 the differences of those compared (:data:`perfbox.studies.report.TRIP_METRICS`).
 An input column is stored as one number until a second value appears in it.
+Each column of 1 MiB or more is an anonymous memory map of its own
+(:func:`column_array`), so that the run frees its pages at once when it drops
+the columns, before it writes the final files and draws the figures.
 
 :meth:`ResultColumns.frame` rebuilds the runs of a subset of the scenarios as a
 DataFrame for the figures (:data:`FIGURE_SCENARIOS`, evenly spaced, in a large

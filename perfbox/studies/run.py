@@ -33,7 +33,10 @@ then recorded as failed runs. Each finished chunk is compared and its
 differences kept column by column (:mod:`perfbox.studies.columns`), from which
 the statistics and the figures are made, so that with an output directory the
 memory held does not grow with the runs' table; ``StudyResult.results`` reads
-the stored chunks when asked.
+the stored chunks when asked. Once the statistics and the figures' data are
+made, the columns (and a Latin hypercube's strata) are freed, before
+``results.csv`` is written and the figures are drawn in processes forked from
+the run, which therefore do not share them.
 
 Output directory and resume. With ``out=DIR`` each chunk is written as soon as it
 is flown (``DIR/chunks/scenarios_<first>-<stop>.parquet``, or ``.csv`` without

@@ -89,6 +89,7 @@ from perfbox.studies.spec import (
     field_bounds,
 )
 from perfbox.studies.uncertainty import (
+    LatinHypercube,
     apply_wind_error,
     apply_wind_uncertainty,
     draw_random_fields,
@@ -317,13 +318,13 @@ class ScenarioSampler:
     """The scenarios of a study drawn by index range: ``block(first, stop)`` equals
     rows ``first`` to ``stop`` of the whole table, without drawing the others
     (:func:`perfbox.studies.uncertainty.draw_random_fields`; a Latin hypercube is
-    drawn whole once, at the first block, and kept: 8 bytes per scenario and
+    drawn whole once, at the first block, and kept: 4 bytes per scenario and
     random field)."""
 
     def __init__(self, study: Study) -> None:
         self.study = study
         self.n = study.total_scenarios
-        self._lhs: np.ndarray | None = None
+        self._lhs: LatinHypercube | None = None
         self._bounds = {} if study.limits is None else field_bounds(study.limits)
 
     def prepare(self) -> None:

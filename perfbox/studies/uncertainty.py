@@ -10,7 +10,7 @@ alphabetical order; each value takes one 64-bit draw), a plain design's by
 scrambling) and fast-forwarded to ``first``; a Saltelli row of block ``k`` is
 built from row ``r mod n`` of its base sequence; a Latin hypercube, whose
 strata are permutations over all ``n`` points, is drawn whole once by the
-caller (:func:`lhs_design`, 8 bytes per scenario and column) and sliced. The
+caller (:func:`lhs_design`, 4 bytes per scenario and column) and sliced. The
 chunk size, the number of workers and the executor therefore change no value,
 and a resumed run sees the same scenarios as the interrupted one.
 
@@ -118,7 +118,7 @@ def check_correlation(matrix: npt.ArrayLike, key: str) -> None:
 
 
 def draw_random_fields(study: Study, n: int, first: int = 0, stop: int | None = None, *,
-                       lhs: FloatArray | None = None) -> dict[str, FloatArray]:
+                       lhs: LatinHypercube | None = None) -> dict[str, FloatArray]:
     """Draw every random field of ``study`` for the scenarios ``first`` to ``stop``
     (excluded) of ``n`` (see the module docstring): the same values whatever the range.
 
@@ -129,7 +129,7 @@ def draw_random_fields(study: Study, n: int, first: int = 0, stop: int | None = 
         The study's number of scenarios (the design's length).
     first, stop : int
         The range of scenarios to draw (default: all).
-    lhs : numpy.ndarray, optional
+    lhs : LatinHypercube, optional
         The study's whole Latin hypercube (:func:`lhs_design`), drawn once by the
         caller; computed here when not given.
 
@@ -155,7 +155,7 @@ def draw_random_fields(study: Study, n: int, first: int = 0, stop: int | None = 
     if options.sobol_indices:
         u = saltelli_block(n // study.design_blocks, len(specs), study.seed, first, stop)
     elif options.method == "lhs":
-        u = (lhs_design(study, n) if lhs is None else lhs)[first:stop].copy()
+        u = (lhs_design(study, n) if lhs is None else lhs).rows(first, stop)
     else:
         u = design_block(options.method, d, study.seed, first, stop)
     if options.correlated:
@@ -175,11 +175,49 @@ def _stream(seed: int, skip: int) -> np.random.Generator:
     return np.random.Generator(bits)
 
 
-def lhs_design(study: Study, n: int) -> FloatArray:
-    """The study's whole ``(n, d)`` Latin hypercube (a Latin hypercube's strata are a
-    permutation over all ``n`` points, so it is drawn whole: 8 d bytes per scenario)."""
-    return design("lhs", n, study.design_dimensions,
-                  np.random.Generator(np.random.PCG64(study.seed)))
+class LatinHypercube:
+    """The ``(n, d)`` Latin hypercube of :func:`design` (``scipy.stats.qmc.LatinHypercube``,
+    scrambled, seeded with ``PCG64(seed)``), held as its strata and drawn by rows.
+
+    With the generator the engine spawns from the given one, scipy draws the ``n d``
+    uniforms of the points within their strata first, then shuffles ``1 … n`` once
+    per column, and returns ``(rank − uniform) / n``. The ranks are kept here (4
+    bytes per scenario and column up to 2³¹ scenarios), the uniforms of rows
+    ``first`` to ``stop`` drawn again from that generator advanced by ``first d``
+    draws, so :meth:`rows` gives scipy's values bit for bit at half the memory of the
+    whole design, and drawing it takes one ``(d, n)`` array instead of three of
+    ``n d`` values.
+    """
+
+    def __init__(self, n: int, d: int, seed: int) -> None:
+        from scipy.stats import qmc  # as in design(): imported only when asked
+
+        self.n, self.d = n, d
+        engine = qmc.LatinHypercube(d, rng=np.random.Generator(np.random.PCG64(seed)))
+        self._state = engine.rng.bit_generator.state  # the engine's own generator
+        kind = np.int32 if n < 2**31 else np.int64
+        rng = self._advanced(n * d)  # past the n d uniforms
+        self.ranks = np.empty((d, n), dtype=kind)
+        for row in self.ranks:
+            row[:] = np.arange(1, n + 1, dtype=kind)
+            rng.shuffle(row)
+
+    def _advanced(self, skip: int) -> np.random.Generator:
+        bits = np.random.PCG64()
+        bits.state = self._state
+        bits.advance(skip)
+        return np.random.Generator(bits)
+
+    def rows(self, first: int, stop: int) -> FloatArray:
+        """Rows ``first`` to ``stop`` (excluded) of the design, ``(stop − first, d)``."""
+        uniforms = self._advanced(first * self.d).random((stop - first, self.d))
+        return (self.ranks[:, first:stop].T - uniforms) / self.n
+
+
+def lhs_design(study: Study, n: int) -> LatinHypercube:
+    """The study's whole Latin hypercube of ``n`` points (a Latin hypercube's strata are a
+    permutation over all ``n`` points, so it is drawn whole: :class:`LatinHypercube`)."""
+    return LatinHypercube(n, study.design_dimensions, study.seed)
 
 
 def design_block(method: str, d: int, seed: int, first: int, stop: int) -> FloatArray:
