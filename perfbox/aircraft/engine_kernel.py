@@ -108,14 +108,10 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     h, M, ΔISA, N1) under ``"clip"``. None when a point lies outside the rating's table
     (the caller's numpy lookup then raises its error).
     """
-    r, q = grid_kernel.packed(rating), grid_kernel.packed(pair)
     n = altitude.size
     points = np.empty((3, n))
     points[0], points[1], points[2] = altitude, mach, isa_dev
-    ok, n1, thrust, fuel = _compiled_rated()(
-        points, r.grids, r.starts, r.sizes, r.inv_h, r.strides, r.offsets, r.stack,
-        _limits(rating), q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets,
-        q.stack, _limits(pair))
+    ok, n1, thrust, fuel = _compiled_rated()(points, _arrays(rating), _arrays(pair))
     return (n1, thrust, fuel) if ok else None
 
 
@@ -138,33 +134,32 @@ def level_state(pack: ThrustPack, mcr: Any, idle: Any, pair: Any, altitude: Floa
         and the idle thrust per engine [N] (None without ``idle``); None when a point
         lies outside a rating's table (the caller's numpy lookup then raises).
     """
-    m, q = grid_kernel.packed(mcr), grid_kernel.packed(pair)
-    i = grid_kernel.packed(idle) if idle is not None else m
     n = altitude.size
     points = np.empty((3, n))
     points[0], points[1], points[2] = altitude, mach, isa_dev
     found = _compiled_level()(
         points, np.array(thrust, dtype=float), pack.grids, pack.sizes, pack.n1, pack.values,
-        (m.grids, m.starts, m.sizes, m.inv_h, m.strides, m.offsets, m.stack, _limits(mcr)),
-        (i.grids, i.starts, i.sizes, i.inv_h, i.strides, i.offsets, i.stack,
-         _limits(idle if idle is not None else mcr)),
-        idle is not None,
-        (q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets, q.stack, _limits(pair)))
+        _arrays(mcr), _arrays(idle if idle is not None else mcr), idle is not None,
+        _arrays(pair))
     ok, n1, achieved, fuel, n1_mcr, idle_thrust = found
     if not ok:
         return None
     return n1, achieved, fuel, n1_mcr, idle_thrust if idle is not None else None
 
 
-def _limits(group: Any) -> FloatArray:
-    """A group's bounds with their tolerance (``GridGroup._limits``), (axes, 2)."""
-    found = _LIMITS.get(group)
+def _arrays(group: Any) -> tuple[Any, ...]:
+    """A group as the compiled functions take it: its packed arrays
+    (:func:`perfbox.tables.grid_kernel.packed`) and its bounds with their tolerance
+    (``GridGroup._limits``, (axes, 2)), made once per group."""
+    found = _ARRAYS.get(group)
     if found is None:
-        found = _LIMITS[group] = np.array(group._limits, dtype=float)
+        q = grid_kernel.packed(group)
+        found = _ARRAYS[group] = (q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets,
+                                  q.stack, np.array(group._limits, dtype=float))
     return found
 
 
-_LIMITS: weakref.WeakKeyDictionary[Any, FloatArray] = weakref.WeakKeyDictionary()
+_ARRAYS: weakref.WeakKeyDictionary[Any, tuple[Any, ...]] = weakref.WeakKeyDictionary()
 
 
 # ------------------------------------------------------------------ compiling
@@ -298,51 +293,19 @@ def _lookup_values(x: FloatArray, clip: npt.NDArray[np.bool_], grids: FloatArray
 
 
 @_per_point
-def _rated_points(points: FloatArray, r_grids: FloatArray, r_starts: IntArray,
-                  r_sizes: IntArray, r_inv_h: FloatArray, r_strides: IntArray,
-                  r_offsets: IntArray, r_stack: FloatArray, r_limits: FloatArray,
-                  p_grids: FloatArray, p_starts: IntArray, p_sizes: IntArray,
-                  p_inv_h: FloatArray, p_strides: IntArray, p_offsets: IntArray,
-                  p_stack: FloatArray, p_limits: FloatArray) -> tuple[Any, ...]:
-    """:func:`rated_thrust_and_fuel_flow` point by point: the rating group (``r_``) at
-    (h, M, ΔISA), then the thrust and fuel-flow pair (``p_``) at (h, M, ΔISA, N1), each
-    axis of the pair clipped when some point lies outside it (``GridGroup._bounds``)."""
+def _rated_points(points: FloatArray, rating: tuple[Any, ...], pair: tuple[Any, ...]
+                  ) -> tuple[Any, ...]:
+    """:func:`rated_thrust_and_fuel_flow` point by point: the rating group at (h, M,
+    ΔISA), then the thrust and fuel-flow pair at (h, M, ΔISA, N1) (the groups as
+    :func:`_arrays` gives them)."""
     n = points.shape[1]
     n1 = np.empty(n)
     thrust = np.empty(n)
     fuel = np.empty(n)
-    for k in range(3):
-        for p in range(n):
-            x = points[k, p]
-            if not (x >= r_limits[k, 0] and x <= r_limits[k, 1]):
-                return False, n1, thrust, fuel
-    x = np.empty(4)
-    frac = np.empty(4)
-    inv_dx = np.empty(4)
-    v = np.empty(p_offsets.size)
-    g = np.empty((1, p_offsets.size))
-    out = np.empty(max(r_stack.shape[0], p_stack.shape[0]))
-    no_clip = np.zeros(3, dtype=np.bool_)
-    for p in range(n):
-        for k in range(3):
-            x[k] = points[k, p]
-        _lookup_values(x[:3], no_clip, r_grids, r_starts, r_sizes, r_inv_h, r_strides,
-                       r_offsets, r_stack, frac[:3], inv_dx[:3], v[:r_offsets.size],
-                       g[:, :r_offsets.size], out)
-        n1[p] = out[0]
-    clip = np.zeros(4, dtype=np.bool_)
-    for p in range(n):
-        for k in range(4):
-            xk = points[k, p] if k < 3 else n1[p]
-            if not (xk >= p_limits[k, 0] and xk <= p_limits[k, 1]):
-                clip[k] = True
-    for p in range(n):
-        for k in range(3):
-            x[k] = points[k, p]
-        x[3] = n1[p]
-        _lookup_values(x, clip, p_grids, p_starts, p_sizes, p_inv_h, p_strides, p_offsets,
-                       p_stack, frac, inv_dx, v, g, out)
-        thrust[p], fuel[p] = out[0], out[1]
+    if not _in_limits(points, 3, rating[7]):
+        return False, n1, thrust, fuel
+    _rating_at(points, rating, n1)
+    _pair_at(points, n1, pair, 2, thrust, fuel)
     return True, n1, thrust, fuel
 
 
@@ -414,7 +377,7 @@ def _level_points(points: FloatArray, thrust: FloatArray, grids: FloatArray,
                   mcr: tuple[Any, ...], idle: tuple[Any, ...], with_idle: bool,
                   pair: tuple[Any, ...]) -> tuple[Any, ...]:
     """:func:`level_state` point by point (the thrust table of :class:`ThrustPack`; the
-    groups as (grids, starts, sizes, inv_h, strides, offsets, stack, limits))."""
+    groups as :func:`_arrays` gives them)."""
     n = points.shape[1]
     n1 = np.empty(n)
     achieved = np.empty(n)
