@@ -111,7 +111,7 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     n = altitude.size
     points = np.empty((3, n))
     points[0], points[1], points[2] = altitude, mach, isa_dev
-    ok, n1, thrust, fuel = _compiled_rated()(points, _arrays(rating), _arrays(pair))
+    ok, n1, thrust, fuel = _compiled("_rated_points")(points, _arrays(rating), _arrays(pair))
     return (n1, thrust, fuel) if ok else None
 
 
@@ -137,7 +137,7 @@ def level_state(pack: ThrustPack, mcr: Any, idle: Any, pair: Any, altitude: Floa
     n = altitude.size
     points = np.empty((3, n))
     points[0], points[1], points[2] = altitude, mach, isa_dev
-    found = _compiled_level()(
+    found = _compiled("_level_points")(
         points, np.array(thrust, dtype=float), pack.grids, pack.sizes, pack.n1, pack.values,
         _arrays(mcr), _arrays(idle if idle is not None else mcr), idle is not None,
         _arrays(pair))
@@ -170,9 +170,10 @@ _FROM_GRID = ("_cell", "_locate_one", "_blend")
 """The table kernel's functions these call."""
 
 
-
-def _compiled() -> Callable[..., Any]:
-    """The compiled :func:`_n1_points`, compiled (or loaded from numba's cache) once."""
+def _compiled(driver: str = "_n1_points") -> Callable[..., Any]:
+    """A compiled driver (:func:`_n1_points`, :func:`_rated_points` or
+    :func:`_level_points`); the module's functions are compiled (or loaded from numba's
+    cache) together, once."""
     global _driver
     if _driver is None:
         grid_kernel._compiled()
@@ -180,19 +181,7 @@ def _compiled() -> Callable[..., Any]:
                                imported={name: getattr(grid_kernel, name)
                                          for name in _FROM_GRID})
         _driver = globals()["_n1_points"]
-    return _driver
-
-
-def _compiled_rated() -> Callable[..., Any]:
-    """The compiled :func:`_rated_points` (compiled with the other functions here)."""
-    _compiled()
-    return globals()["_rated_points"]
-
-
-def _compiled_level() -> Callable[..., Any]:
-    """The compiled :func:`_level_points` (compiled with the other functions here)."""
-    _compiled()
-    return globals()["_level_points"]
+    return globals()[driver]
 
 
 # the plain functions until _compiled
@@ -304,8 +293,8 @@ def _rated_points(points: FloatArray, rating: tuple[Any, ...], pair: tuple[Any, 
     fuel = np.empty(n)
     if not _in_limits(points, 3, rating[7]):
         return False, n1, thrust, fuel
-    _rating_at(points, rating, n1)
-    _pair_at(points, n1, pair, 2, thrust, fuel)
+    _group_at(points, n1, rating, n1, n1[:0])
+    _group_at(points, n1, pair, thrust, fuel)
     return True, n1, thrust, fuel
 
 
@@ -322,53 +311,34 @@ def _in_limits(points: FloatArray, rows: int, limits: FloatArray) -> bool:
 
 
 @_per_point
-def _pair_at(points: FloatArray, n1: FloatArray, pair: tuple[Any, ...], which: int,
-             out1: FloatArray, out2: FloatArray) -> None:
-    """The pair group at (h, M, ΔISA, ``n1``) of every point, each axis clipped when
-    some point lies outside it (one numpy lookup's clipping): its first table into
-    ``out1`` and, with ``which`` = 2, its second into ``out2``."""
-    grids, starts, sizes, inv_h, strides, offsets, stack, limits = pair
-    n = points.shape[1]
-    clip = np.zeros(4, dtype=np.bool_)
+def _group_at(points: FloatArray, n1: FloatArray, group: tuple[Any, ...], out1: FloatArray,
+              out2: FloatArray) -> None:
+    """A group (as :func:`_arrays` gives it) at every point: over (h, M, ΔISA) a rating
+    group, over (h, M, ΔISA, ``n1``) the thrust and fuel-flow pair; each axis clipped
+    when some point lies outside it, as one numpy lookup clips. The first table into
+    ``out1`` and, where ``out2`` has the points' size, the second into ``out2``."""
+    grids, starts, sizes, inv_h, strides, offsets, stack, limits = group
+    d, n = sizes.size, points.shape[1]
+    clip = np.zeros(d, dtype=np.bool_)
     for p in range(n):
-        for k in range(4):
+        for k in range(d):
             xk = points[k, p] if k < 3 else n1[p]
             if not (xk >= limits[k, 0] and xk <= limits[k, 1]):
                 clip[k] = True
-    x = np.empty(4)
-    frac = np.empty(4)
-    inv_dx = np.empty(4)
+    x = np.empty(d)
+    frac = np.empty(d)
+    inv_dx = np.empty(d)
     v = np.empty(offsets.size)
     g = np.empty((1, offsets.size))
     out = np.empty(stack.shape[0])
     for p in range(n):
-        for k in range(3):
-            x[k] = points[k, p]
-        x[3] = n1[p]
+        for k in range(d):
+            x[k] = points[k, p] if k < 3 else n1[p]
         _lookup_values(x, clip, grids, starts, sizes, inv_h, strides, offsets, stack, frac,
                        inv_dx, v, g, out)
         out1[p] = out[0]
-        if which == 2:
+        if out2.size == n:
             out2[p] = out[1]
-
-
-@_per_point
-def _rating_at(points: FloatArray, rating: tuple[Any, ...], out: FloatArray) -> None:
-    """A rating group (in range at every point) at (h, M, ΔISA) into ``out``."""
-    grids, starts, sizes, inv_h, strides, offsets, stack, _ = rating
-    x = np.empty(3)
-    frac = np.empty(3)
-    inv_dx = np.empty(3)
-    v = np.empty(offsets.size)
-    g = np.empty((1, offsets.size))
-    value = np.empty(stack.shape[0])
-    no_clip = np.zeros(3, dtype=np.bool_)
-    for p in range(points.shape[1]):
-        for k in range(3):
-            x[k] = points[k, p]
-        _lookup_values(x, no_clip, grids, starts, sizes, inv_h, strides, offsets, stack,
-                       frac, inv_dx, v, g, value)
-        out[p] = value[0]
 
 
 @_per_point
@@ -391,10 +361,10 @@ def _level_points(points: FloatArray, thrust: FloatArray, grids: FloatArray,
         _thrust_nodes(points[0, p], points[1, p], points[2, p], grids, sizes, values,
                       n1_nodes.size, nodes)
         n1[p] = _n1_in_nodes(thrust[p], nodes, n1_nodes)
-    _rating_at(points, mcr, n1_mcr)
-    _pair_at(points, n1, pair, 2, achieved, fuel)
+    _group_at(points, n1, mcr, n1_mcr, n1_mcr[:0])
+    _group_at(points, n1, pair, achieved, fuel)
     if with_idle:
         n1_idle = np.empty(n)
-        _rating_at(points, idle, n1_idle)
-        _pair_at(points, n1_idle, pair, 1, idle_thrust, idle_thrust)
+        _group_at(points, n1_idle, idle, n1_idle, n1_idle[:0])
+        _group_at(points, n1_idle, pair, idle_thrust, idle_thrust[:0])
     return True, n1, achieved, fuel, n1_mcr, idle_thrust

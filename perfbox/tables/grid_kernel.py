@@ -104,7 +104,6 @@ _INLINE = ("_cell", "_locate_one", "_inside_one", "_blend")
 _driver: Callable[..., Any] | None = None
 
 
-
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_interpolate`, compiled (or loaded from numba's cache) once."""
     global _driver

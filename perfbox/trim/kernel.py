@@ -340,7 +340,6 @@ added about 3 s more to the first compile (measured, on a two-core machine) for 
 less time in the configured iterations."""
 
 
-
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once
     (:func:`perfbox.tables.compiled.jit_functions`), with the table kernel's cell search,

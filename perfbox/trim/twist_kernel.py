@@ -174,7 +174,6 @@ _FROM_ENGINE = ("_thrust_nodes", "_n1_in_nodes")
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 
 
-
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_search_points`, compiled (or loaded from numba's cache) once,
     after the trim kernel's functions (which it calls)."""
