@@ -153,9 +153,8 @@ def _arrays(group: Any) -> tuple[Any, ...]:
     (``GridGroup._limits``, (axes, 2)), made once per group."""
     found = _ARRAYS.get(group)
     if found is None:
-        q = grid_kernel.packed(group)
-        found = _ARRAYS[group] = (q.grids, q.starts, q.sizes, q.inv_h, q.strides, q.offsets,
-                                  q.stack, np.array(group._limits, dtype=float))
+        found = _ARRAYS[group] = (*grid_kernel.packed(group).arrays(),
+                                  np.array(group._limits, dtype=float))
     return found
 
 

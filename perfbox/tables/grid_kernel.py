@@ -45,6 +45,12 @@ class Packed:
         self.offsets = np.ascontiguousarray(group._offsets.reshape(-1))
         self.stack = group._stack
 
+    def arrays(self) -> tuple[npt.NDArray[Any], ...]:
+        """The arrays the compiled lookups take, in their order: grids, starts, sizes,
+        inv_h, strides, offsets, stack."""
+        return (self.grids, self.starts, self.sizes, self.inv_h, self.strides, self.offsets,
+                self.stack)
+
     @classmethod
     def blank(cls, d: int) -> Packed:
         """A placeholder of ``d`` axes (for a compiled call that does not look it up)."""
@@ -93,9 +99,7 @@ def evaluate(group: Any, coords: list[FloatArray], clip: list[bool], slopes: int
     """
     found = packed(group)
     points = np.ascontiguousarray(np.stack(np.broadcast_arrays(*coords)), dtype=float)
-    return _compiled()(points, np.asarray(clip, dtype=np.bool_), found.grids, found.starts,
-                       found.sizes, found.inv_h, found.strides, found.offsets, found.stack,
-                       slopes)
+    return _compiled()(points, np.asarray(clip, dtype=np.bool_), *found.arrays(), slopes)
 
 
 # ------------------------------------------------------------------ compiling

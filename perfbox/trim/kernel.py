@@ -158,15 +158,8 @@ _CONFIG_TABLES: weakref.WeakKeyDictionary[ConfigurationSet, ConfigTables | None]
     weakref.WeakKeyDictionary())
 
 
-def _packed_arrays(found: grid_kernel.Packed) -> tuple[npt.NDArray[Any], ...]:
-    """The arrays of a :class:`~perfbox.tables.grid_kernel.Packed` group that the
-    compiled lookup reads, in the order of :func:`_increments`' ``config``."""
-    return (found.grids, found.starts, found.sizes, found.inv_h, found.strides,
-            found.offsets, found.stack)
-
-
-_BLANK_CONFIG: ConfigTables = (_packed_arrays(grid_kernel.Packed.blank(3)),
-                               _packed_arrays(grid_kernel.Packed.blank(3)))
+_BLANK_CONFIG: ConfigTables = (grid_kernel.Packed.blank(3).arrays(),
+                               grid_kernel.Packed.blank(3).arrays())
 """The placeholder of a clean problem's configuration tables (the same array types, so
 that the driver keeps one compiled signature)."""
 
@@ -183,7 +176,7 @@ def _config_tables(configs: ConfigurationSet) -> ConfigTables | None:
     found: ConfigTables | None = None
     if all(len(group.grids) == 3 and len(group.names) == 3 for group in groups) and len(
             configs._gear.grids) == 1:
-        flaps, brakes = (_packed_arrays(grid_kernel.packed(group)) for group in groups)
+        flaps, brakes = (grid_kernel.packed(group).arrays() for group in groups)
         found = (flaps, brakes)
     _CONFIG_TABLES[configs] = found
     return found
@@ -207,9 +200,7 @@ def _gear_rows(configs: ConfigurationSet, mach: FloatArray, gear: npt.NDArray[np
         group = configs._gear
         found = grid_kernel.packed(group)
         points = np.ascontiguousarray(mach, dtype=float).reshape(1, n)
-        values, _ = grid_kernel._compiled()(points, _CLIP_ONE, found.grids, found.starts,
-                                            found.sizes, found.inv_h, found.strides,
-                                            found.offsets, found.stack, 0)
+        values, _ = grid_kernel._compiled()(points, _CLIP_ONE, *found.arrays(), 0)
         rows[:3] = np.where(gear, values, 0.0)
         lo, hi = group._limits[0]
         rows[3] = ((mach >= lo) & (mach <= hi)) | ~gear

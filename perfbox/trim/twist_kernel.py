@@ -151,9 +151,8 @@ class _Engine:
         return _EMPTY
 
     def arrays(self) -> tuple[Any, ...]:
-        f, t = self.fuel, self.thrust
-        return (self.count, t.grids, t.sizes, t.n1, t.values, f.grids, f.starts,
-                f.sizes, f.inv_h, f.strides, f.offsets, f.stack)
+        t = self.thrust
+        return (self.count, t.grids, t.sizes, t.n1, t.values, *self.fuel.arrays())
 
 
 _ENGINES: weakref.WeakKeyDictionary[Any, _Engine] = weakref.WeakKeyDictionary()
