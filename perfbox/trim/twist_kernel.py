@@ -72,7 +72,7 @@ def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
 
 def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: FloatArray,
            stencils: tuple[float, ...], strategy: IntArray, cost_index_kg_min: FloatArray,
-           ground_speed: FloatArray) -> FloatArray:
+           ground_speed: FloatArray, around: FloatArray | None = None) -> FloatArray:
     """The best twist of every point of ``solution`` (where :func:`applies`).
 
     Parameters
@@ -93,6 +93,9 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
         Cost index of each point [kg/min].
     ground_speed : ndarray
         Ground speed at the solved trim [m/s].
+    around : ndarray, optional
+        Twist of each point the stages start from [deg], within the range (the grid
+        is left out); None: the grid first.
 
     Returns
     -------
@@ -122,7 +125,9 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
                  float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
                  float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
                  float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
-                 np.array(stencils, dtype=float), KINDS[kind], per_point, *engine.arrays())
+                 np.array(stencils, dtype=float),
+                 np.empty(0) if around is None else np.ascontiguousarray(around, dtype=float),
+                 KINDS[kind], per_point, *engine.arrays())
 
 
 class _Engine:
@@ -332,7 +337,8 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                    horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
                    mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
                    alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
-                   kind: int, per_point: FloatArray, engine_count: float, e_grids: FloatArray,
+                   around: FloatArray, kind: int, per_point: FloatArray,
+                   engine_count: float, e_grids: FloatArray,
                    e_sizes: IntArray, n1_nodes: FloatArray, e_values: FloatArray,
                    f_grids: FloatArray, f_starts: IntArray, f_sizes: IntArray,
                    f_inv_h: FloatArray, f_strides: IntArray, f_offsets: IntArray,
@@ -355,6 +361,9 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         The fit's Mach range, reference twist and twist range [deg], α range [deg].
     grid, stencils : ndarray
         The coarse candidates and the refinements' half-widths [deg].
+    around : ndarray, shape (n,) or (0,)
+        Each point's twist the refinements start from [deg] (the grid's candidates are
+        not evaluated; its ends still bound the stencils); empty: the grid first.
     kind : int
         Segment kind (:data:`KINDS`).
     per_point : ndarray, shape (9, n)
@@ -411,7 +420,11 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         # one evaluation site (compiled once): the grid, each stencil, the last vertex
         best_x, best_f = grid[0], math.inf
         vertex = 0.0
-        for e in range(n_grid + 3 * n_stages + 1):
+        first = 0
+        if around.size:
+            first = n_grid
+            vertex = around[k]
+        for e in range(first, n_grid + 3 * n_stages + 1):
             if e < n_grid:
                 x = grid[e]
             elif e < n_grid + 3 * n_stages:
@@ -427,7 +440,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                            alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
                            unknown, constants, kind, per_point, cos_gamma0, engine_count,
                            fuel)
-            if e == 0 or f < best_f:  # the first of the smallest
+            if e == first or f < best_f:  # the first of the smallest
                 best_x, best_f = x, f
             if e < n_grid:
                 values[e] = f
