@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from perfbox.aircraft.winglet import kernel
 from perfbox.aircraft.winglet.data import (
     COEFFICIENTS,
     POLICIES,
@@ -24,6 +25,7 @@ from perfbox.aircraft.winglet.data import (
 )
 from perfbox.errors import TableError
 from perfbox.files import atomic_write_text, read_bytes, read_text
+from perfbox.tables import compiled
 from perfbox.units import DEG
 
 FloatArray = npt.NDArray[np.float64]
@@ -191,6 +193,10 @@ class WingletFit:
             twist = np.clip(twist, lo, hi)
         x = twist - self.twist_ref_deg
         n, p = self.order_twist, self.order_alpha
+        nan = outside if policy == "nan" and outside.any() else None
+        if mach.ndim == 1 and x.shape == mach.shape and compiled.kernel_name() == "numba":
+            g = kernel.twist_terms(self._horner, mach, x, n, p, self.mach_range)
+            return TwistTerms(g=g, nan=nan)
         # Mach polynomials of every (coefficient, twist power, alpha power) as one matrix
         # product, then laid out as (3, n, p + 1, *mach) with mach padded to ndim
         m = np.clip(mach, *self.mach_range).reshape(1, -1)
@@ -212,7 +218,6 @@ class WingletFit:
             for j in range(n - 2, -1, -1):
                 acc += q[:, j, l]
                 acc *= x
-        nan = outside if policy == "nan" and outside.any() else None
         return TwistTerms(g=g, nan=nan)
 
     def delta_at(self, terms: TwistTerms, alpha: npt.ArrayLike,
