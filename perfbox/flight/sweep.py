@@ -15,7 +15,8 @@ repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
 frozen. Typically 3–5 passes. The strategies choose each node's twist in
-the first :data:`TWIST_PASSES` passes; later passes keep it. With a twist
+the first :data:`TWIST_PASSES` passes (the second searching about the first's
+choice, :func:`perfbox.trim.twist.optimise_twist`); later passes keep it. With a twist
 actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
 the actuator can follow of that choice, at the latest pass's node times, and a
 scenario has converged when that twist, too, has stopped moving (by

@@ -6,7 +6,8 @@ arrays of points × candidates. This module runs the same search one point at a 
 code that numba compiles: the same 9-point grid, parabola through the best grid point
 and its neighbours, three parabolic refinements on the stencils of
 :data:`~perfbox.trim.twist.REFINE_STENCILS_DEG` and the final vertex, the best candidate
-seen winning (the first of equal ones). A candidate's objective is that of
+seen winning (the first of equal ones); or, given each point's twist to search about,
+the refinements alone from there. A candidate's objective is that of
 :func:`perfbox.trim.twist.objective`, its residuals those of the compiled trim kernel
 (:mod:`perfbox.trim.kernel`) with the winglet terms of
 :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
