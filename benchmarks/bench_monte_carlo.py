@@ -10,15 +10,16 @@ Every case runs in a fresh interpreter (``--case``), so that its wall time
 includes the start-up, the study check, the sampling, the flights on the
 worker pool, the Parquet chunks, the statistics, the figures and the report.
 Its peak memory is that of the whole process tree (the run, its workers and the
-processes forked to draw the figures), sampled every 0.1 s with psutil, given
-twice: the resident sizes summed (RSS, which counts a page shared by several
-processes in each: the libraries, and the pages a forked process shares with
-its parent) and the proportional sizes summed (PSS, which counts a shared page
-once, split among the processes that map it: the physical memory the tree
-uses; Linux only, else NaN). Beside them, the peaks of the run alone and of its
-largest child (``ru_maxrss``, RSS; a forked child's counts the run's pages it
-shares). ``--against DIR`` runs every case also with the perfbox of another
-checkout (``PYTHONPATH``), alternating, ``--rounds`` times each (best of).
+processes forked to draw the figures), given twice: the resident sizes summed
+(RSS, which counts a page shared by several processes in each: the libraries, and
+the pages a forked process shares with its parent), sampled every 0.1 s with
+psutil, and the proportional sizes summed (PSS, which counts a shared page once,
+split among the processes that map it: the physical memory the tree uses; Linux
+only, else NaN), sampled every second (see :data:`PSS_EVERY_S`). Beside them,
+the peaks of the run alone and of its largest child (``ru_maxrss``, RSS; a forked
+child's counts the run's pages it shares). ``--against DIR`` runs every case also
+with the perfbox of another checkout (``PYTHONPATH``), alternating, ``--rounds``
+times each (best of).
 
 Cases:
 
@@ -130,28 +131,49 @@ def case_cpu(processes: int, flights: int) -> dict:
     return {"seconds": max(seconds)}
 
 
-def _tree_sizes(members: list) -> tuple[float, float]:
-    """The resident (RSS) and proportional (PSS) sizes of processes, summed [MB].
+RSS_EVERY_S = 0.1
+"""Interval of the process tree's resident sizes (cheap: the kernel's counters)."""
+PSS_EVERY_S = 1.0
+"""Interval of its proportional sizes: reading one walks the process's page tables
+(measured: 3.4 ms for a process holding numba's kernels), which every 0.1 s for the
+four processes of a two-worker run takes about 14 % of a core from the workers on two
+cores; once a second, about 1.4 %."""
+
+
+def _rss(members: list) -> float:
+    """The resident sizes (RSS) of processes, summed [MB]."""
+    total = 0.0
+    for member in members:
+        try:
+            total += member.memory_info().rss
+        except Exception:  # a process that ended
+            pass
+    return total / 2**20
+
+
+def _pss(members: list) -> float:
+    """The proportional sizes (PSS) of processes, summed [MB]: ``/proc/PID/smaps_rollup``
+    where the system has it (Linux), else NaN.
 
     RSS counts a page shared by several processes (the libraries, the pages a forked
     process shares with its parent until either writes them) in each of them; PSS
     counts such a page once, split among the processes that map it, so the PSS of
-    the tree is the physical memory it uses. PSS is read where the system gives it
-    (Linux); elsewhere it is NaN."""
-    rss = pss = 0.0
+    the tree is the physical memory it uses."""
+    total = 0.0
     for member in members:
         try:
-            info = member.memory_full_info()
-        except Exception:  # a process that ended, or no PSS on this system
-            try:
-                rss += member.memory_info().rss
-            except Exception:
-                pass
-            pss = float("nan")
+            text = Path(f"/proc/{member.pid}/smaps_rollup").read_text()
+        except FileNotFoundError:
+            if not Path("/proc/self/smaps_rollup").exists():
+                return float("nan")
+            continue  # a process that ended
+        except OSError:
             continue
-        rss += info.rss
-        pss += getattr(info, "pss", float("nan"))
-    return rss / 2**20, pss / 2**20
+        for line in text.splitlines():
+            if line.startswith("Pss:"):
+                total += float(line.split()[1]) * 1024.0
+                break
+    return total / 2**20
 
 
 def _spawn(*args: str, tree: Path = ROOT) -> dict:
@@ -171,14 +193,17 @@ def _spawn(*args: str, tree: Path = ROOT) -> dict:
         psutil = None
     if psutil is not None:
         parent = psutil.Process(proc.pid)
+        next_pss = time.perf_counter()
         while proc.poll() is None:
             try:
-                rss, pss = _tree_sizes([parent, *parent.children(recursive=True)])
-                tree_rss = max(tree_rss, rss)
-                tree_pss = max(tree_pss, pss)
+                members = [parent, *parent.children(recursive=True)]
+                tree_rss = max(tree_rss, _rss(members))
+                if time.perf_counter() >= next_pss:
+                    tree_pss = max(tree_pss, _pss(members))
+                    next_pss = time.perf_counter() + PSS_EVERY_S
             except psutil.Error:
                 pass
-            time.sleep(0.1)
+            time.sleep(RSS_EVERY_S)
     out, err = proc.communicate()
     if proc.returncode:
         raise RuntimeError(f"case {args} failed:\n{err}")
@@ -264,11 +289,11 @@ def main() -> None:
           "(3 strategies), whole process per case; pre = before the first flight, post = "
           "after the last chunk (statistics, figures, results.csv, report). Peak memory of "
           "the run and its workers (and the processes forked to draw the figures) "
-          "together, sampled every 0.1 s: RSS MB sums their resident sizes (a page "
-          "shared by several processes, a library or a forked process's pages, counts in "
-          "each), PSS MB their proportional sizes (a shared page counted once: the "
-          "physical memory used); run MB and wkr MB are the run's and its largest "
-          "child's own peak (ru_maxrss, RSS)")
+          "together: RSS MB sums their resident sizes (a page shared by several "
+          "processes, a library or a forked process's pages, counts in each; sampled "
+          "every 0.1 s), PSS MB their proportional sizes (a shared page counted once: the "
+          "physical memory used; sampled every second); run MB and wkr MB are the run's "
+          "and its largest child's own peak (ru_maxrss, RSS)")
     if args.against:
         print(f"this = {ROOT}, other = {trees[1]}; best of {args.rounds} alternating "
               "round(s) (shortest wall time; smallest peaks)")
