@@ -42,20 +42,16 @@ def _condition(n, seed, *, low=2000.0, high=37000.0, cas_kt=(220.0, 270.0)):
                                   rng.uniform(10.0, 35.0, n), cas=cas), rng
 
 
-def _search_inputs(sol, rng, n):
+def _both(ac, sol, kind, rng, n):
     codes = rng.integers(1, 5, n)  # min_time, max_distance, min_fuel, min_cost, mixed
-    return dict(strategy=codes, cost_index_kg_min=rng.uniform(0.0, 60.0, n),
-                ground_speed=sol.tas if hasattr(sol, "tas") else sol.inputs.tas)
-
-
-def _both(ac, sol, kind, rng, n, around=None):
-    kw = dict(kind=kind, **_search_inputs(sol, rng, n))
+    kw = dict(kind=kind, strategy=codes, cost_index_kg_min=rng.uniform(0.0, 60.0, n),
+              ground_speed=sol.tas if hasattr(sol, "tas") else sol.inputs.tas)
     choose = np.arange(n)
     kernel.set_kernel("numpy")
-    ref = strat.optimise_twist(ac, sol, choose, around=around, **kw)
+    ref = strat.optimise_twist(ac, sol, choose, **kw)
     kernel.set_kernel("numba")
     assert twist_kernel.applies(ac, sol.take(choose))
-    fast = strat.optimise_twist(ac, sol, choose, around=around, **kw)
+    fast = strat.optimise_twist(ac, sol, choose, **kw)
     return ref, fast
 
 
@@ -74,47 +70,6 @@ def test_search_chooses_the_twist_of_the_numpy_search(ac, law, kind):
     assert np.all((fast >= lo) & (fast <= hi))
     assert np.ptp(ref) > 1.0  # the strategies pick different twists: a real test
     np.testing.assert_allclose(fast, ref, rtol=0.0, atol=TWIST_ATOL_DEG)
-
-
-_LAWS = [(SpeedLaw(TrimKind.RATED, on_mach=False), "climb"),
-         (SpeedLaw(TrimKind.ACCEL_VS, vs=np.full(200, 5.0)), "accel"),
-         (SpeedLaw(TrimKind.LEVEL), "level")]
-
-
-@pytest.mark.parametrize("law, kind", _LAWS)
-def test_a_search_about_given_twists_is_that_of_the_numpy_search(ac, law, kind):
-    # the stages start at each point's given twist (anywhere in the range, some beyond it)
-    c, rng = _condition(200, 3)
-    sol = solve_trim(ac, assemble(ac, c, law))
-    lo, hi = ac.aero.twist_range_deg
-    around = rng.uniform(lo - 1.0, hi + 1.0, 200)
-    ref, fast = _both(ac, sol, kind, rng, 200, around=around)
-    assert np.all((fast >= lo) & (fast <= hi))
-    assert np.ptp(ref) > 1.0
-    np.testing.assert_allclose(fast, ref, rtol=0.0, atol=TWIST_ATOL_DEG)
-
-
-@pytest.mark.parametrize("law, kind", _LAWS)
-def test_a_search_about_the_whole_searchs_choice_finds_one_no_worse(ac, law, kind):
-    # the first stage's centre is the given twist (unless within 1.5 deg of a stop) and the
-    # best candidate seen wins: its objective (numpy's candidate evaluation, the search's
-    # own) is at most that of the whole search's choice, where the centre is that choice
-    c, rng = _condition(200, 4)
-    sol = solve_trim(ac, assemble(ac, c, law))
-    kw = dict(kind=kind, **_search_inputs(sol, rng, 200))
-    choose = np.arange(200)
-    whole = strat.optimise_twist(ac, sol, choose, **kw)
-    local = strat.optimise_twist(ac, sol, choose, around=whole, **kw)
-    evaluate = strat._Candidates(ac, sol, kind=kind, code=kw["strategy"],
-                                 cost_index_kg_min=kw["cost_index_kg_min"],
-                                 ground_speed=kw["ground_speed"])
-    f_whole, f_local = evaluate(whole[:, None])[:, 0], evaluate(local[:, None])[:, 0]
-    lo, hi = ac.aero.twist_range_deg
-    centred = (whole >= lo + 1.5) & (whole <= hi - 1.5) & np.isfinite(f_whole)
-    assert centred.sum() > 50
-    assert np.all(f_local[centred] <= f_whole[centred])
-    # and it stays near: the objective is flat about its optimum, not elsewhere
-    assert np.median(np.abs(local - whole)[centred]) < 0.1
 
 
 def test_points_that_cannot_climb_take_the_first_candidate(ac):

@@ -82,9 +82,7 @@ class NodeModel(Protocol):
         twist_deg : ndarray, optional
             Twist of each node [deg]; the reference twist when None.
         choose_twist : bool
-            Whether each node's strategy chooses the twist: searching about ``twist_deg``
-            where given (the choice of an earlier Picard pass at nearby conditions),
-            over the whole range where None.
+            Whether each node's strategy chooses the twist (starting from ``twist_deg``).
         warm_start : ndarray, shape (3, n), optional
             Starting unknowns (NaN where none), e.g. the previous Picard pass.
         """
@@ -170,8 +168,7 @@ class TrimModel:
             best = strat.optimise_twist(
                 ac, sol, choose, kind=kind, strategy=codes[choose],
                 cost_index_kg_min=scenarios.cost_index_kg_min[nodes.scenario[choose]],
-                ground_speed=gs[choose],
-                around=None if twist_deg is None else twist[choose])
+                ground_speed=gs[choose])
             twist = twist.copy()
             twist[choose] = best
             terms = self._twist_terms(c.mach, twist)

@@ -15,8 +15,10 @@ repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
 frozen. Typically 3–5 passes. The strategies choose each node's twist in
-the first :data:`TWIST_PASSES` passes (the second searching about the first's
-choice, :func:`perfbox.trim.twist.optimise_twist`); later passes keep it. With a twist
+pass :data:`TWIST_PASS`, at the masses the passes before integrated (those
+fly the reference twist: the first pass's masses are the start's, too far
+off for a choice worth its search), and keep it after; a scenario with a
+strategy runs that pass at least. With a twist
 actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
 the actuator can follow of that choice, at the latest pass's node times, and a
 scenario has converged when that twist, too, has stopped moving (by
@@ -42,6 +44,7 @@ from perfbox.flight import actuator
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
+from perfbox.trim.twist import FIXED_CODE
 from perfbox.units import FT, KT
 
 FloatArray = npt.NDArray[np.float64]
@@ -54,8 +57,9 @@ ALTITUDE_TOLERANCE_M = 1e-3
 """Picard convergence: largest change of a node's altitude between passes [m]."""
 MAX_PASSES = 25
 """Passes after which a sweep stops iterating."""
-TWIST_PASSES = 2
-"""Passes in which the strategies choose the twist."""
+TWIST_PASS = 2
+"""The pass in which the strategies choose the twist (the passes before fly the reference
+twist; the later ones keep the choice)."""
 TWIST_TOLERANCE_DEG = 1e-7
 """Picard convergence with a twist actuator limit: largest change of a node's twist [deg]."""
 EVENT_TOLERANCE_M = 0.01 * FT
@@ -232,6 +236,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
     limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
+    strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     for passes in range(1, max_passes + 1):
         sel = None if nodes is None else ~done[rows]
@@ -240,13 +245,13 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             prior = (nodes, trimmed, None if sel is None or sel.all() else np.flatnonzero(sel))
         if sel is None or sel.all():
             nodes, trimmed, rates, bad = _pass(segment, model, scenarios, idx, s, y, rows, cols,
-                                               twist, warm, passes <= TWIST_PASSES, exempt,
+                                               twist, warm, passes == TWIST_PASS, exempt,
                                                prior)
         else:
             # a converged scenario is frozen: trim only the nodes of the others
             part = _pass(segment, model, scenarios, idx, s, y, rows[sel], cols[sel],
                          None if twist is None else twist[sel],
-                         None if warm is None else warm[:, sel], passes <= TWIST_PASSES,
+                         None if warm is None else warm[:, sel], passes == TWIST_PASS,
                          None if exempt is None else exempt[sel], prior)
             nodes, trimmed, rates, bad = (_merge(a, b, sel) for a, b in
                                           zip((nodes, trimmed, rates, bad), part, strict=True))
@@ -265,10 +270,12 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         used = valid & good & (np.arange(k)[None, :] <= first[:, None])
         moved = np.where(used, np.abs(new[2] - y.mass) / MASS_TOLERANCE_KG
                          + np.abs(new[3] - y.h) / ALTITUDE_TOLERANCE_M, 0.0).max(axis=1)
-        if limit is not None and passes < TWIST_PASSES:
+        if passes < TWIST_PASS:
+            moved[strategic] = np.inf  # the strategies have yet to choose
+        if limit is not None and passes < TWIST_PASS:
             moved[:] = np.inf  # the limit applies to the strategies' final choice
         elif limit is not None:
-            if passes == TWIST_PASSES:
+            if passes == TWIST_PASS:
                 commanded = flown
             assert commanded is not None
             twist = limit.follow(commanded, new[0], rows, cols, last, (m, k))

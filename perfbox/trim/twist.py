@@ -241,16 +241,13 @@ def optimise_twist(
     strategy: IntArray,
     cost_index_kg_min: FloatArray,
     ground_speed: FloatArray,
-    around: FloatArray | None = None,
 ) -> FloatArray:
     """Best twist of each chosen point of a solved trim batch.
 
     The search: a coarse grid of :data:`GRID_POINTS` twists over the range, the parabola
     through the best and its neighbours, then parabolic stages of the half-widths
-    :data:`REFINE_STENCILS_DEG` about the last vertex, and that stage's vertex; the best
-    candidate seen wins. With ``around`` (the twists chosen at nearby conditions, such
-    as the same nodes at the masses of an earlier Picard pass) the grid is left out and
-    the stages start there: 10 candidates instead of 19.
+    :data:`REFINE_STENCILS_DEG` about the last vertex, and that stage's vertex: 19
+    candidates, each by one Newton correction of the solved trim; the best seen wins.
 
     Parameters
     ----------
@@ -268,8 +265,6 @@ def optimise_twist(
         Cost index of each chosen point [kg/min].
     ground_speed : ndarray
         Ground speed of each chosen point at the solved trim [m/s].
-    around : ndarray, optional
-        Twist of each chosen point to search around [deg] (None: the whole range).
 
     Returns
     -------
@@ -281,29 +276,20 @@ def optimise_twist(
     sub = solution.take(choose)
     m = choose.size
     grid = np.linspace(twist_min, twist_max, GRID_POINTS)
-    start = None if around is None else np.clip(np.asarray(around, dtype=float),
-                                                  twist_min, twist_max)
     if m and twist_kernel.applies(aircraft, sub):
         return twist_kernel.search(aircraft, sub, kind=kind, grid=grid,
-                                   stencils=REFINE_STENCILS_DEG,
-                                   strategy=strategy, cost_index_kg_min=cost_index_kg_min,
-                                   ground_speed=ground_speed, around=start)
+                                   stencils=REFINE_STENCILS_DEG, strategy=strategy,
+                                   cost_index_kg_min=cost_index_kg_min,
+                                   ground_speed=ground_speed)
     evaluate = _Candidates(aircraft, sub, kind=kind, code=strategy,
                            cost_index_kg_min=cost_index_kg_min, ground_speed=ground_speed)
     rows = np.arange(m)
-    xs: list[FloatArray] = []
-    fs: list[FloatArray] = []
-    if start is None:
-        grid = np.broadcast_to(grid, (m, GRID_POINTS))
-        values = evaluate(grid)
-        xs.append(grid)
-        fs.append(values)
-        j = np.clip(np.argmin(values, axis=1), 1, GRID_POINTS - 2)
-        stencil = np.stack((j - 1, j, j + 1), axis=1)
-        vertex = _parabola_vertex(grid[rows[:, None], stencil],
-                                  values[rows[:, None], stencil])
-    else:
-        vertex = start
+    grid = np.broadcast_to(grid, (m, GRID_POINTS))
+    values = evaluate(grid)
+    xs, fs = [grid], [values]
+    j = np.clip(np.argmin(values, axis=1), 1, GRID_POINTS - 2)
+    stencil = np.stack((j - 1, j, j + 1), axis=1)
+    vertex = _parabola_vertex(grid[rows[:, None], stencil], values[rows[:, None], stencil])
     for half_width in REFINE_STENCILS_DEG:
         centre = np.clip(vertex, twist_min + half_width, twist_max - half_width)
         x = centre[:, None] + np.array([-half_width, 0.0, half_width])

@@ -6,8 +6,7 @@ arrays of points × candidates. This module runs the same search one point at a 
 code that numba compiles: the same 9-point grid, parabola through the best grid point
 and its neighbours, three parabolic refinements on the stencils of
 :data:`~perfbox.trim.twist.REFINE_STENCILS_DEG` and the final vertex, the best candidate
-seen winning (the first of equal ones); or, given each point's twist to search about,
-the refinements alone from there. A candidate's objective is that of
+seen winning (the first of equal ones). A candidate's objective is that of
 :func:`perfbox.trim.twist.objective`, its residuals those of the compiled trim kernel
 (:mod:`perfbox.trim.kernel`) with the winglet terms of
 :meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
@@ -35,6 +34,7 @@ from perfbox import atmosphere as atm
 from perfbox.aircraft import engine_kernel
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.engine import EngineModel
+from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.aircraft.winglet.correction import WingletFit
 from perfbox.tables import compiled, grid_kernel
 from perfbox.trim import kernel
@@ -73,7 +73,7 @@ def applies(aircraft: Aircraft, solution: TrimSolution) -> bool:
 
 def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: FloatArray,
            stencils: tuple[float, ...], strategy: IntArray, cost_index_kg_min: FloatArray,
-           ground_speed: FloatArray, around: FloatArray | None = None) -> FloatArray:
+           ground_speed: FloatArray) -> FloatArray:
     """The best twist of every point of ``solution`` (where :func:`applies`).
 
     Parameters
@@ -94,9 +94,6 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
         Cost index of each point [kg/min].
     ground_speed : ndarray
         Ground speed at the solved trim [m/s].
-    around : ndarray, optional
-        Twist of each point the stages start from [deg], within the range (the grid
-        is left out); None: the grid first.
 
     Returns
     -------
@@ -126,9 +123,7 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
                  float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
                  float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
                  float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
-                 np.array(stencils, dtype=float),
-                 np.empty(0) if around is None else np.ascontiguousarray(around, dtype=float),
-                 KINDS[kind], per_point, *engine.arrays())
+                 np.array(stencils, dtype=float), KINDS[kind], per_point, *engine.arrays())
 
 
 class _Engine:
@@ -172,11 +167,11 @@ _driver: Callable[..., Any] | None = None
 _INLINE = ("_vertex", "_objective", "_candidate")
 _FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
                 "_newton_step")
+"""The compiled trim kernel's functions the search calls (inlined into it)."""
 _FROM_GRID = ("_locate_one", "_blend")
 """The table kernel's functions the level-flight candidates call."""
 _FROM_ENGINE = ("_thrust_nodes", "_n1_in_nodes")
 """The N1 kernel's functions they call (:mod:`perfbox.aircraft.engine_kernel`)."""
-"""The compiled trim kernel's functions the search calls (inlined into it)."""
 
 
 def _compiled() -> Callable[..., Any]:
@@ -186,7 +181,9 @@ def _compiled() -> Callable[..., Any]:
     if _driver is None:
         kernel._compiled()
         engine_kernel._compiled()
+        winglet_kernel._compiled()
         imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
+        imported["_terms"] = winglet_kernel._terms
         imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
         imported.update({name: getattr(engine_kernel, name) for name in _FROM_ENGINE})
         compiled.jit_functions(globals(), _per_point.names, _INLINE, imported=imported)
@@ -200,6 +197,7 @@ _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
 _locate_one, _blend = grid_kernel._locate_one, grid_kernel._blend
 _thrust_nodes, _n1_in_nodes = engine_kernel._thrust_nodes, engine_kernel._n1_in_nodes
+_terms = winglet_kernel._terms
 
 
 # ------------------------------------------------------------------ per point
@@ -259,14 +257,7 @@ def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
     """
     x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
          ) - twist_ref
-    for l in range(p_alpha + 1):
-        for c in range(3):
-            row = c * n_twist
-            acc = q[(row + n_twist - 1) * (p_alpha + 1) + l] * x
-            for j in range(n_twist - 2, -1, -1):
-                acc += q[(row + j) * (p_alpha + 1) + l]
-                acc *= x
-            g[l, c, 0] = acc
+    _terms(q, x, n_twist, p_alpha, g, 0)
     alpha = x0[0, k]
     d_cl, d_cd, d_cm = _winglet(g, 0, alpha, alpha_lo, alpha_hi)[:3]
     cl, cd, _, cm_cg = _combined(constants, clean[0] + d_cl, clean[2] + d_cd,
@@ -338,8 +329,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                    horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float,
                    mach_hi: float, twist_ref: float, twist_lo: float, twist_hi: float,
                    alpha_lo: float, alpha_hi: float, grid: FloatArray, stencils: FloatArray,
-                   around: FloatArray, kind: int, per_point: FloatArray,
-                   engine_count: float, e_grids: FloatArray,
+                   kind: int, per_point: FloatArray, engine_count: float, e_grids: FloatArray,
                    e_sizes: IntArray, n1_nodes: FloatArray, e_values: FloatArray,
                    f_grids: FloatArray, f_starts: IntArray, f_sizes: IntArray,
                    f_inv_h: FloatArray, f_strides: IntArray, f_offsets: IntArray,
@@ -362,9 +352,6 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         The fit's Mach range, reference twist and twist range [deg], α range [deg].
     grid, stencils : ndarray
         The coarse candidates and the refinements' half-widths [deg].
-    around : ndarray, shape (n,) or (0,)
-        Each point's twist the refinements start from [deg] (the grid's candidates are
-        not evaluated; its ends still bound the stencils); empty: the grid first.
     kind : int
         Segment kind (:data:`KINDS`).
     per_point : ndarray, shape (9, n)
@@ -421,11 +408,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         # one evaluation site (compiled once): the grid, each stencil, the last vertex
         best_x, best_f = grid[0], math.inf
         vertex = 0.0
-        first = 0
-        if around.size:
-            first = n_grid
-            vertex = around[k]
-        for e in range(first, n_grid + 3 * n_stages + 1):
+        for e in range(n_grid + 3 * n_stages + 1):
             if e < n_grid:
                 x = grid[e]
             elif e < n_grid + 3 * n_stages:
@@ -441,7 +424,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                            alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
                            unknown, constants, kind, per_point, cos_gamma0, engine_count,
                            fuel)
-            if e == first or f < best_f:  # the first of the smallest
+            if e == 0 or f < best_f:  # the first of the smallest
                 best_x, best_f = x, f
             if e < n_grid:
                 values[e] = f

@@ -47,15 +47,36 @@ def twist_terms(horner: FloatArray, mach: FloatArray, offset: FloatArray, order_
     -------
     ndarray, shape (p + 1, 3, k)
     """
+    out = np.empty((order_alpha + 1, 3, mach.size))
+    _compiled()(np.ascontiguousarray(horner, dtype=float), np.array(mach, dtype=float),
+                np.array(offset, dtype=float), order_twist, order_alpha,
+                float(mach_range[0]), float(mach_range[1]), out)
+    return out
+
+
+def _compiled() -> Callable[..., Any]:
+    """The compiled :func:`_terms_points`; the module's functions are compiled (or loaded
+    from numba's cache) once (the twist search calls :func:`_terms`)."""
     global _driver
     if _driver is None:
-        compiled.jit_functions(globals(), _per_point.names, ())
+        compiled.jit_functions(globals(), _per_point.names, ("_terms",))
         _driver = globals()["_terms_points"]
-    out = np.empty((order_alpha + 1, 3, mach.size))
-    _driver(np.ascontiguousarray(horner, dtype=float), np.array(mach, dtype=float),
-            np.array(offset, dtype=float), order_twist, order_alpha, float(mach_range[0]),
-            float(mach_range[1]), out)
-    return out
+    return _driver
+
+
+@_per_point
+def _terms(q: FloatArray, x: float, n_twist: int, p_alpha: int, g: FloatArray, k: int
+           ) -> None:
+    """``g[l, c, k]`` from one point's Mach polynomials ``q`` (a row per coefficient c,
+    twist power j and α power l) by Horner in the twist offset ``x`` [deg] over j."""
+    for l in range(p_alpha + 1):
+        for c in range(3):
+            row = c * n_twist
+            acc = q[(row + n_twist - 1) * (p_alpha + 1) + l] * x
+            for j in range(n_twist - 2, -1, -1):
+                acc += q[(row + j) * (p_alpha + 1) + l]
+                acc *= x
+            g[l, c, k] = acc
 
 
 @_per_point
@@ -77,12 +98,4 @@ def _terms_points(horner: FloatArray, mach: FloatArray, offset: FloatArray, n_tw
             for i in range(1, powers.size):
                 acc += horner[row, i] * powers[i]
             q[row] = acc
-        x = offset[k]
-        for l in range(p_alpha + 1):
-            for c in range(3):
-                row = c * n_twist
-                acc = q[(row + n_twist - 1) * (p_alpha + 1) + l] * x
-                for j in range(n_twist - 2, -1, -1):
-                    acc += q[(row + j) * (p_alpha + 1) + l]
-                    acc *= x
-                out[l, c, k] = acc
+        _terms(q, offset[k], n_twist, p_alpha, out, k)
