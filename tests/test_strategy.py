@@ -98,6 +98,23 @@ def test_min_time_strictly_shorter_than_fixed(flights) -> None:
     assert flights["min_time"].summary["climb_time_s"] < fixed * (1 - 5e-4)
 
 
+def test_a_segment_converged_in_one_pass_flies_its_strategys_twist(ac) -> None:
+    # a climb-only flight ends on a one-node cruise segment whose first pass (at the
+    # reference twist) has converged; its strategy still chooses there (the pass in
+    # which the strategies choose runs for every scenario with one): the twist of the
+    # same search at that node's condition, not the reference twist
+    profile = FlightProfile(cas2_kt=300.0, mach=0.77, cruise_alt_ft=35000.0)
+    r = perfbox.fly(ac, profile, mass_kg=31000.0, strategy="min_fuel")
+    end = r.history[r.history["segment"] == "cruise"]
+    assert len(end) == 1
+    node = one_node(ac, "min_fuel", alt_ft=float(end["altitude_ft"].iloc[0]),
+                    mass=float(end["mass_kg"].iloc[0]), kind=TrimKind.LEVEL,
+                    mach=np.array([0.77]))
+    reference = strategy.reference_twist_deg(ac)
+    assert abs(node.twist_deg[0] - reference) > 1.0  # the choice is not the reference
+    assert float(end["twist_deg"].iloc[0]) == pytest.approx(node.twist_deg[0], abs=0.1)
+
+
 def test_twists_broadcast_through_the_trim(ac) -> None:
     twist = np.array([-10.0, -2.67, 5.0])[:, None]
     alt = np.array([26000.0, 30000.0, 34000.0, 38000.0])
