@@ -103,8 +103,8 @@ class Climb:
         # integrates the schedule's dV/dh of its own layer (it jumps there); a node on
         # every altitude node of the model's data, where the rates change slope
         fixed = sorted({TEN_THOUSAND_FT, atm.H_TROP - LAYER_EDGE, atm.H_TROP, *self.breaks})
-        inner = [np.clip(np.full_like(h0, b), h0, end) for b in fixed]
-        return subdivide(np.stack((h0, *inner, end), axis=1), self.step)
+        inner = np.clip(np.array(fixed)[None, :], h0[:, None], end[:, None])
+        return subdivide(np.concatenate((h0[:, None], inner, end[:, None]), axis=1), self.step)
 
     def law(self, rows: IntArray) -> SpeedLaw:
         return SpeedLaw(TrimKind.RATED, on_mach=self.on_mach)
