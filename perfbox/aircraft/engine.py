@@ -244,17 +244,7 @@ class EngineModel:
                 isa_dev, thrust)
             if found is not None:
                 return found
-        n1 = np.asarray(self.n1_for_thrust(altitude, mach, isa_dev, thrust, policy="clip"),
-                        dtype=float)
-        n1_mcr = np.asarray(self.n1_rating("MCR", altitude, mach, isa_dev), dtype=float)
-        achieved, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
-        idle_thrust = None
-        if idle:
-            idle_thrust = np.asarray(self.thrust(
-                altitude, mach, isa_dev, self.n1_rating("IDLE", altitude, mach, isa_dev),
-                policy="clip"), dtype=float)
-        return (n1, np.asarray(achieved, dtype=float), np.asarray(fuel, dtype=float), n1_mcr,
-                idle_thrust)
+        return level_lookups(self, altitude, mach, isa_dev, thrust, idle=idle)
 
     def fuel_flow_kg_h(self, altitude_ft: Any, mach: Any, n1_pct: Any, *,
                        isa_dev_K: Any = 0.0) -> Any:
@@ -470,3 +460,27 @@ class EngineModel:
         if policy == "nan":
             result = np.where(outside, np.nan, result)
         return result.reshape(shape)[()]
+
+
+def level_lookups(engine: Any, altitude: Any, mach: Any, isa_dev: Any, thrust: Any, *,
+                  idle: bool = False
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """:meth:`EngineModel.level_state` by the lookups of any engine model (the methods
+    ``n1_for_thrust``, ``n1_rating``, ``thrust`` and ``fuel_flow``, or
+    ``thrust_and_fuel_flow`` where it has both in one), one after the other."""
+    n1 = np.asarray(engine.n1_for_thrust(altitude, mach, isa_dev, thrust, policy="clip"),
+                    dtype=float)
+    n1_mcr = np.asarray(engine.n1_rating("MCR", altitude, mach, isa_dev), dtype=float)
+    both = getattr(engine, "thrust_and_fuel_flow", None)
+    if both is None:
+        achieved = engine.thrust(altitude, mach, isa_dev, n1, policy="clip")
+        fuel = engine.fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
+    else:
+        achieved, fuel = both(altitude, mach, isa_dev, n1, policy="clip")
+    idle_thrust = None
+    if idle:
+        idle_thrust = np.asarray(engine.thrust(
+            altitude, mach, isa_dev, engine.n1_rating("IDLE", altitude, mach, isa_dev),
+            policy="clip"), dtype=float)
+    return (n1, np.asarray(achieved, dtype=float), np.asarray(fuel, dtype=float), n1_mcr,
+            idle_thrust)

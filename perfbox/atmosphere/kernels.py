@@ -90,6 +90,11 @@ def _mach_from_qc(qc_over_p: FloatArray) -> FloatArray:
     return np.sqrt(np.expm1(np.log1p(qc_over_p) / _EXP) / _HALF_KM1)
 
 
+def _cas_from_qc(qc: FloatArray) -> FloatArray:
+    """Calibrated airspeed [m/s] of an impact pressure [Pa] (subsonic)."""
+    return A0 * _mach_from_qc(qc / P0)
+
+
 def _qc_over_p(mach: FloatArray) -> FloatArray:
     return np.expm1(_EXP * np.log1p(_HALF_KM1 * mach**2))
 
@@ -108,7 +113,7 @@ def _mach_to_cas(mach: FloatArray, h: FloatArray) -> FloatArray:
     _check_altitude(h)
     _check_mach("Mach number mach", mach)
     qc = _p(h) * _qc_over_p(mach)
-    cas = A0 * np.sqrt(np.expm1(np.log1p(qc / P0) / _EXP) / _HALF_KM1)
+    cas = _cas_from_qc(qc)
     where = (("mach", mach, ""), ("h", h, "m"))
     _require("calibrated airspeed", cas, 0.0, A0, "m/s", hi_open=True, context=where)
     return cas
@@ -253,7 +258,7 @@ def cas_partials_unchecked(
     p = _p(h)
     qc = p * _qc_over_p(mach)
     with np.errstate(divide="ignore", invalid="ignore"):
-        cas = A0 * np.sqrt(np.expm1(np.log1p(qc / P0) / _EXP) / _HALF_KM1)
+        cas = _cas_from_qc(qc)
         dcas_dtas = (A0 * A0 * p * mach * (1.0 + _HALF_KM1 * mach**2) ** (_EXP - 1.0)
                      * (1.0 + qc / P0) ** (1.0 / _EXP - 1.0) / (P0 * cas * a))
     return dcas_dtas, -dcas_dtas * _cas_rates(mach, h, t)[1]

@@ -25,7 +25,7 @@ descent too).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -35,7 +35,7 @@ from perfbox import atmosphere as atm
 from perfbox.aircraft.configuration import Configuration
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, subdivide
 from perfbox.flight.state import NodeConditions, TrimmedNodes
-from perfbox.flight.sweep import SweptSegment
+from perfbox.flight.sweep import SweptSegment, per_node
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind
 from perfbox.units import KT
 
@@ -317,24 +317,9 @@ def end_cas(sw: SweptSegment, before: FloatArray) -> FloatArray:
     return np.where(sw.last > 0, ends, before)
 
 
-_FIELDS: dict[type, tuple[str, ...]] = {}
-"""The init fields of each dataclass :func:`_permute` has met (none for other types)."""
-
-
 def _permute(container: Any, perm: IntArray, n: int) -> Any:
     """A pass's per-node arrays (last axis of length ``n``) reordered by ``perm``."""
-    if isinstance(container, np.ndarray):
-        return container[..., perm] if container.ndim and container.shape[-1] == n else container
-    kind = type(container)
-    names = _FIELDS.get(kind)
-    if names is None:
-        names = _FIELDS[kind] = (tuple(f.name for f in fields(container) if f.init)
-                                 if is_dataclass(container) and not isinstance(container, type)
-                                 else ())
-    if not names:
-        return container
-    return replace(container, **{name: _permute(getattr(container, name), perm, n)
-                                 for name in names})
+    return per_node(lambda a: a[..., perm], n, container)
 
 
 def forward(sw: SweptSegment, dt: FloatArray) -> SweptSegment:

@@ -271,9 +271,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         moved = np.where(used, np.abs(new[2] - y.mass) / MASS_TOLERANCE_KG
                          + np.abs(new[3] - y.h) / ALTITUDE_TOLERANCE_M, 0.0).max(axis=1)
         if passes < TWIST_PASS:
-            moved[strategic] = np.inf  # the strategies have yet to choose
-        if limit is not None and passes < TWIST_PASS:
-            moved[:] = np.inf  # the limit applies to the strategies' final choice
+            # the strategies have yet to choose (and a limit applies to their final choice)
+            moved[strategic if limit is None else slice(None)] = np.inf
         elif limit is not None:
             if passes == TWIST_PASS:
                 commanded = flown
@@ -296,16 +295,16 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     return y, nodes, trimmed, first, bad, passes
 
 
-def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
+def per_node(fn: Any, n: int, first: Any, *others: Any) -> Any:
     """``fn`` applied to the per-node arrays of a pass's (frozen) containers, field by field.
 
-    A per-node array is one whose last axis runs over the nodes (``mask.size``);
-    what is not (a scalar, an enum, None) is kept from ``first``.
+    A per-node array is one whose last axis runs over the ``n`` nodes; what is not (a
+    scalar, an enum, None) is kept from ``first``.
     """
     if first is not None and any(o is None for o in others):
         return None  # what one side lacks (a reusable part) is dropped, not mixed
     if isinstance(first, np.ndarray):
-        return fn(first, *others) if first.ndim and first.shape[-1] == mask.size else first
+        return fn(first, *others) if first.ndim and first.shape[-1] == n else first
     kind = type(first)
     names = _FIELDS.get(kind)
     if names is None:
@@ -313,13 +312,13 @@ def _per_node(fn: Any, mask: BoolArray, first: Any, *others: Any) -> Any:
                                  if is_dataclass(first) and not isinstance(first, type) else ())
     if not names:
         return first
-    return replace(first, **{name: _per_node(fn, mask, getattr(first, name),
-                                             *(getattr(o, name) for o in others))
+    return replace(first, **{name: per_node(fn, n, getattr(first, name),
+                                            *(getattr(o, name) for o in others))
                              for name in names})
 
 
 _FIELDS: dict[type, tuple[str, ...]] = {}
-"""The init fields of each dataclass :func:`_per_node` has met (none for other types)."""
+"""The init fields of each dataclass :func:`per_node` has met (none for other types)."""
 
 
 def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
@@ -328,7 +327,7 @@ def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
         out = np.array(o, dtype=np.result_type(o, n))
         out[..., sel] = n
         return out
-    return _per_node(put, sel, old, new)
+    return per_node(put, sel.size, old, new)
 
 
 def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
@@ -374,7 +373,7 @@ def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArr
 
 def _take(container: Any, keep: BoolArray) -> Any:
     """The entries ``keep`` (along the last axis) of a pass's arrays, field by field."""
-    return _per_node(lambda a: a[..., keep], keep, container)
+    return per_node(lambda a: a[..., keep], keep.size, container)
 
 
 def _locate_ceiling(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,

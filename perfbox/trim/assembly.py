@@ -20,6 +20,7 @@ builder), goes through the same three steps:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields, replace
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any
@@ -29,6 +30,7 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.aircraft.configuration import Configuration
+from perfbox.aircraft.engine import level_lookups
 from perfbox.errors import EnvelopeError
 from perfbox.trim import kernel
 from perfbox.trim.balance import TOLERANCE, Method, Problem, TrimInputs, Unknown
@@ -386,21 +388,10 @@ def _level_engine(aircraft: Aircraft, s: TrimInputs, thrust: FloatArray, idle: b
     engine = aircraft.engine
     per_engine = thrust / count
     state = getattr(engine, "level_state", None)
-    if state is not None:
-        n1, achieved, fuel, n1_mcr, idle_thrust = state(s.altitude, s.mach, s.isa_dev,
-                                                        per_engine, idle=idle)
-    else:
-        n1 = engine.n1_for_thrust(s.altitude, s.mach, s.isa_dev, per_engine, policy="clip")
-        n1_mcr = engine.n1_rating("MCR", s.altitude, s.mach, s.isa_dev)
-        both = getattr(engine, "thrust_and_fuel_flow", None)
-        if both is None:
-            achieved = engine.thrust(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
-            fuel = engine.fuel_flow(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
-        else:
-            achieved, fuel = both(s.altitude, s.mach, s.isa_dev, n1, policy="clip")
-        idle_thrust = None if not idle else np.asarray(engine.thrust(
-            s.altitude, s.mach, s.isa_dev, engine.n1_rating("IDLE", s.altitude, s.mach,
-                                                            s.isa_dev), policy="clip"))
+    if state is None:  # another engine model: its lookups one after the other
+        state = functools.partial(level_lookups, engine)
+    n1, achieved, fuel, n1_mcr, idle_thrust = state(s.altitude, s.mach, s.isa_dev, per_engine,
+                                                    idle=idle)
     limit = (n1 > n1_mcr + 1e-9) | (per_engine > achieved * (1 + 1e-9) + 1e-6)
     total_idle = None if idle_thrust is None else count * np.asarray(idle_thrust, dtype=float)
     return n1, count * np.asarray(fuel, dtype=float), limit, total_idle
