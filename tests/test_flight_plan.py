@@ -120,8 +120,11 @@ def test_vector_wind_equals_its_components_on_a_straight_track(ac, equator) -> N
                       cross_kt=tuple(s * np.sin(chi) for s in speed))
     a = perfbox.fly(ac, PROFILE, mass_kg=M0, route=equator, wind=vector).summary
     b = perfbox.fly(ac, PROFILE, mass_kg=M0, route=equator, wind=table).summary
+    # to the Picard tolerances: the vector wind's sweeps depend on the course, so they
+    # iterate without the Newton step on the masses and the predicted stop (measured:
+    # 3e-8 relative in the climb time)
     for key in ("climb_time_s", "climb_distance_km", "fuel_kg", "time_s"):
-        assert a[key] == pytest.approx(b[key], rel=1e-9), key
+        assert a[key] == pytest.approx(b[key], rel=2e-7), key
 
 
 def test_increasing_tailwind_lowers_the_climb_gradient(ac) -> None:

@@ -1,9 +1,10 @@
-"""Warm starts of a sweep (the TOD iteration's), against the same sweep started cold.
+"""Warm starts of a sweep (the TOD iteration's), against the same sweep started cold;
+and the sweep's predicted stop, against the same sweep iterated far past its tolerance.
 
 The reference of a warm-started sweep is the cold sweep of the same segment from
 the same state: both iterate the same equations to the Picard tolerance
 (:data:`perfbox.flight.sweep.MASS_TOLERANCE_KG`, 1 g per node), so they must agree
-to a few times that, while the warm start takes fewer passes.
+to a few times that, while the warm start takes no more passes.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 import perfbox
+from perfbox.flight import sweep as sweep_module
 from perfbox.flight.descent import Seed, idle_descent, warm_start
 from perfbox.flight.model import TrimModel
 from perfbox.flight.segments import NodeStates
@@ -61,13 +63,14 @@ def test_seed_interpolates_linearly_and_keeps_its_nodes() -> None:
     assert np.array_equal(own[valid], value[valid])
 
 
-def test_warm_sweep_matches_cold_with_fewer_passes(ac) -> None:
-    # an earlier sweep 3 kg heavier (the TOD iteration's landing-mass step is ~1 kg)
+def test_warm_sweep_matches_cold(ac) -> None:
+    # an earlier sweep 3 kg heavier (the TOD iteration's landing-mass step is ~1 kg); the
+    # cold sweep stops after its second pass here too, on its predicted next change
     seg, h0, start, run = descend(ac, [29000.0, 31000.0])
     earlier = descend(ac, [29003.0, 31003.0])[3]()
     cold = run()
     warm = run(**warm_start(seg, h0, start.x, Seed.of(earlier)))
-    assert warm.passes < cold.passes, (warm.passes, cold.passes)
+    assert warm.passes <= cold.passes, (warm.passes, cold.passes)
     assert np.array_equal(warm.s, cold.s)
     # the end state: mass to a few Picard tolerances, time and distance to 1e-6
     e_w, e_c = warm.end(), cold.end()
@@ -97,3 +100,25 @@ def test_max_passes_stops_early(ac) -> None:
     burn_one = one.y.mass[0, 0] - one.end().mass[0]
     burn_full = full.y.mass[0, 0] - full.end().mass[0]
     assert abs(burn_one / burn_full - 1.0) < 0.01, (burn_one, burn_full)
+
+
+def test_the_predicted_stop_saves_a_pass_within_the_tolerance(ac, monkeypatch) -> None:
+    # The reference: the same sweep with the stop on the last change alone, and iterated
+    # to 1e-9 kg. The predicted stop (PREDICTED_STOP) ends it a pass earlier (measured:
+    # 2 passes against 3, and 5 to 1e-9 kg) with every node's mass within the tolerance of
+    # the reference (measured: 2e-5 kg). Its rates were those at masses up to 50 g off,
+    # 2e-6 of these masses: time and distance to 1e-6 relative (measured: 3e-7).
+    run = descend(ac, [27000.0, 30000.0, 33000.0])[3]
+    predicted = run()
+    monkeypatch.setattr(sweep_module, "PREDICTED_STOP", 0.0)
+    plain = run()
+    monkeypatch.setattr(sweep_module, "MASS_TOLERANCE_KG", 1e-9)
+    exact = run()
+    assert predicted.passes < plain.passes < exact.passes
+    valid = np.arange(exact.s.shape[1])[None, :] <= exact.last[:, None]
+    assert np.array_equal(predicted.s, exact.s)
+    assert np.all(np.abs(predicted.y.mass - exact.y.mass)[valid] <= MASS_TOLERANCE_KG)
+    inner = valid & (np.arange(exact.s.shape[1])[None, :] > 0)
+    for name in ("t", "x"):
+        got, want = getattr(predicted.y, name)[inner], getattr(exact.y, name)[inner]
+        assert np.allclose(got, want, rtol=1e-6, atol=0.0), name

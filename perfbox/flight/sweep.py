@@ -14,7 +14,10 @@ The masses (and altitudes) along the segment enter the trims, so the sweep
 repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
-frozen. Typically 3–5 passes. The strategies choose each node's twist in
+frozen. Where only the masses move between passes, a sweep whose twist is
+settled also stops when its last change is small (:data:`PREDICTED_STOP`) and
+the contraction its first two passes measured predicts the next change within
+the tolerance. Typically 2–4 passes. The strategies choose each node's twist in
 pass :data:`TWIST_PASS`, at the masses the passes before integrated (those
 fly the reference twist: the first pass's masses are the start's, too far
 off for a choice worth its search), and keep it after; a scenario with a
@@ -60,6 +63,13 @@ MAX_PASSES = 25
 TWIST_PASS = 2
 """The pass in which the strategies choose the twist (the passes before fly the reference
 twist; the later ones keep the choice)."""
+PREDICTED_STOP = 50.0
+"""A sweep in which only the masses move also stops when its last pass moved no node's
+mass by more than this many tolerances (50 g) and its measured contraction predicts the
+next pass to move none by more than one."""
+MAX_CONTRACTION = 0.5
+"""The largest contraction rate (change of a pass over the change of the one before) at
+which a sweep stops on its predicted next change rather than on its last one."""
 TWIST_TOLERANCE_DEG = 1e-7
 """Picard convergence with a twist actuator limit: largest change of a node's twist [deg]."""
 EVENT_TOLERANCE_M = 0.01 * FT
@@ -238,6 +248,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
+    first_moved = rho = None
     for passes in range(1, max_passes + 1):
         sel = None if nodes is None else ~done[rows]
         prior = None
@@ -270,22 +281,39 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         used = valid & good & (np.arange(k)[None, :] <= first[:, None])
         moved = np.where(used, np.abs(new[2] - y.mass) / MASS_TOLERANCE_KG
                          + np.abs(new[3] - y.h) / ALTITUDE_TOLERANCE_M, 0.0).max(axis=1)
+        if passes == 1:
+            first_moved = moved.copy()
+        elif passes == 2:
+            # the contraction of the iteration, measured by its first two steps
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rho = np.where(first_moved > 0.0, moved / first_moved, np.inf)
+        steady = ~strategic  # whether the next pass flies this pass's twist
         if passes < TWIST_PASS:
             # the strategies have yet to choose (and a limit applies to their final choice)
             moved[strategic if limit is None else slice(None)] = np.inf
-        elif limit is not None:
+        elif limit is None:
+            steady = np.ones(m, dtype=bool)
+        else:
             if passes == TWIST_PASS:
                 commanded = flown
             assert commanded is not None
             twist = limit.follow(commanded, new[0], rows, cols, last, (m, k))
             change = np.zeros((m, k))
             change[rows, cols] = np.abs(twist - flown)
-            moved = np.maximum(moved, np.where(used, change, 0.0).max(axis=1)
-                               / TWIST_TOLERANCE_DEG)
+            change = np.where(used, change, 0.0).max(axis=1)
+            steady = change == 0.0
+            moved = np.maximum(moved, change / TWIST_TOLERANCE_DEG)
+        converged = moved <= 1.0
+        if reuse and rho is not None:
+            # or, the twist held, the next pass would move no node by more than the
+            # tolerance (these masses are within rho / (1 - rho) times the change)
+            with np.errstate(invalid="ignore", over="ignore"):
+                converged |= steady & ((moved <= PREDICTED_STOP) & (rho <= MAX_CONTRACTION)
+                                       & (moved * rho / (1.0 - rho) <= 1.0))
         keep = done[:, None]
         y = NodeStates(*(np.where(keep, old, n) for old, n in
                          zip((y.t, y.x, y.mass, y.h), new, strict=True)))
-        done |= moved <= 1.0
+        done |= converged
         if done.all():
             break
     assert nodes is not None and trimmed is not None and bad is not None
