@@ -18,6 +18,7 @@ _LAZY = {
     "trim_path": "perfbox.trim",
     "TrimResult": "perfbox.trim",
     "set_kernel": "perfbox.tables.compiled",
+    "set_threads": "perfbox.tables.compiled",
     "FlightProfile": "perfbox.flight.profile",
     "Wind": "perfbox.flight.wind",
     "WindTable": "perfbox.flight.wind",

@@ -49,6 +49,7 @@ import pandas as pd
 from perfbox.errors import StudyError
 from perfbox.studies.flights import FlyBatch, failed_chunk, fly_chunk
 from perfbox.studies.spec import Study
+from perfbox.tables import compiled
 
 EXECUTORS = ("local", "dask")
 
@@ -86,6 +87,7 @@ def _worker_task(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def _dask_task(fly: FlyBatch, aircraft: Any, study: Study, runs: pd.DataFrame) -> pd.DataFrame:
+    compiled.set_threads(1)  # the cluster's workers (and their threads) use its cores
     return fly_chunk(fly, aircraft, runs, study)
 
 
@@ -142,9 +144,11 @@ def _run_inline(chunks: Iterable[Chunk], fly: FlyBatch, aircraft: Any, study: St
 
 
 WORKER_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                  "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+                  "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS",
+                  compiled.THREADS_ENVIRONMENT)
 """Thread-count variables set to 1 in the pool's workers: the pool already uses every
-core, and a BLAS that also starts a thread per core in each worker oversubscribes them."""
+core, and a BLAS (or perfbox's compiled kernels, :func:`perfbox.tables.compiled.threads`)
+that also starts a thread per core in each worker oversubscribes them."""
 
 
 @contextmanager

@@ -9,6 +9,10 @@ one process-wide choice (:func:`set_kernel`, else the environment variable
 ``"numpy"`` never does, ``"numba"`` insists on it. numba is imported, and each kernel
 compiled (or loaded from numba's cache beside its module), on its first use, never by
 ``import perfbox``.
+
+The compiled trim solver and twist search release the GIL: a call with many points is
+split into parts solved in threads (:func:`set_threads`, else ``PERFBOX_THREADS``, else
+the cores; :func:`run_split`), with the same results bit for bit.
 """
 
 from __future__ import annotations
@@ -16,8 +20,9 @@ from __future__ import annotations
 import functools
 import importlib.util
 import os
+import threading
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 from perfbox.errors import PerfboxError
 
@@ -86,6 +91,109 @@ def kernel_name() -> str:
     if name == "auto":
         return "numba" if numba_available() else "numpy"
     return name
+
+
+THREADS_ENVIRONMENT = "PERFBOX_THREADS"
+"""The environment variable that sets the kernels' threads when :func:`set_threads` has
+not."""
+MIN_POINTS_PER_THREAD = 2_000
+"""The fewest points a thread of a split kernel call takes: below twice this a call runs
+in the calling thread alone (starting and joining a thread costs about 0.1 ms, the time
+of some 100 trims)."""
+
+_threads: int | None = None  # the choice of set_threads (None: the environment's or the cores)
+T = TypeVar("T")
+
+
+def set_threads(count: int | None) -> int:
+    """Choose how many threads a large compiled solve may use, for the whole process.
+
+    The compiled trim solver and twist search run their points one at a time in code
+    that releases the GIL; a call with many points (the trims of a large batch) is split
+    into contiguous parts solved in threads, and the parts' results joined in order: the
+    same numbers, bit for bit, as one thread gives (every point is solved on its own).
+
+    Parameters
+    ----------
+    count : int or None
+        Threads [-], at least 1 (1: never split). None: back to the environment variable
+        ``PERFBOX_THREADS``, else the cores this process may run on.
+
+    Returns
+    -------
+    int
+        The thread count now in use.
+
+    Raises
+    ------
+    PerfboxError
+        A count that is not a whole number of at least 1.
+    """
+    global _threads
+    _threads = None if count is None else _thread_count(count, "threads")
+    return threads()
+
+
+def _thread_count(value: object, what: str) -> int:
+    try:
+        count = int(str(value).strip()) if isinstance(value, str) else value
+    except ValueError:
+        count = None
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise PerfboxError(f"{what} = {value!r} must be a whole number of threads, at least 1")
+    return count
+
+
+def threads() -> int:
+    """The thread count of the compiled kernels (see :func:`set_threads`)."""
+    if _threads is not None:
+        return _threads
+    given = os.environ.get(THREADS_ENVIRONMENT, "").strip()
+    if given:
+        return _thread_count(given, THREADS_ENVIRONMENT)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # (not on Linux)
+        return max(1, os.cpu_count() or 1)
+
+
+def split(n: int) -> list[tuple[int, int]]:
+    """The parts ``[start, stop)`` of ``n`` points that a kernel call solves, one per
+    thread: at most :func:`threads`, none under :data:`MIN_POINTS_PER_THREAD` points."""
+    parts = max(1, min(threads(), n // MIN_POINTS_PER_THREAD))
+    bounds = [n * i // parts for i in range(parts + 1)]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def run_split(solve: Callable[[int, int], T], n: int) -> list[T]:
+    """``solve(start, stop)`` of each part of :func:`split` (n), in order: the first in
+    the calling thread, the others each in a thread of its own, started for the call and
+    joined before it returns (so that no thread outlives it: a process that forks later
+    forks no pool). An exception in a part is raised here."""
+    parts = split(n)
+    if len(parts) == 1:
+        return [solve(0, n)]
+    found: list[Any] = [None] * len(parts)
+    failed: list[BaseException] = []
+
+    def run(i: int) -> None:
+        try:
+            found[i] = solve(*parts[i])
+        except BaseException as exc:  # raised again in the calling thread
+            failed.append(exc)
+
+    others = [threading.Thread(target=run, args=(i,), daemon=True)
+              for i in range(1, len(parts))]
+    for thread in others:
+        thread.start()
+    try:
+        run(0)
+    finally:
+        for thread in others:
+            thread.join()
+    if failed:
+        raise failed[0]
+    return found
 
 
 class PerPoint:

@@ -117,13 +117,22 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
         fuel_flow, s.altitude, s.isa_dev]).astype(float)
     engine = _Engine.of(aircraft) if level else _Engine.empty()
     solve = _compiled()
-    return solve(x0, np.ascontiguousarray(r0), np.ascontiguousarray(jac), data,
-                 kernel._UNKNOWN_CODE[s.unknown], constants, tables,
-                 np.ascontiguousarray(fit._horner), fit.order_twist, fit.order_alpha,
-                 float(fit.mach_range[0]), float(fit.mach_range[1]), float(fit.twist_ref_deg),
-                 float(twist_lo), float(twist_hi), float(fit.alpha_range_deg[0]),
-                 float(fit.alpha_range_deg[1]), np.ascontiguousarray(grid, dtype=float),
-                 np.array(stencils, dtype=float), KINDS[kind], per_point, *engine.arrays())
+    r0, jac = np.ascontiguousarray(r0), np.ascontiguousarray(jac)
+    horner, grid = np.ascontiguousarray(fit._horner), np.ascontiguousarray(grid, dtype=float)
+
+    def part(a: int, b: int) -> FloatArray:
+        def cut(values: FloatArray) -> FloatArray:  # the points a:b (a copy, C order)
+            return values if a == 0 and b == m else np.ascontiguousarray(values[..., a:b])
+        return solve(cut(x0), cut(r0), cut(jac), cut(data), kernel._UNKNOWN_CODE[s.unknown],
+                     constants, tables, horner, fit.order_twist, fit.order_alpha,
+                     float(fit.mach_range[0]), float(fit.mach_range[1]),
+                     float(fit.twist_ref_deg), float(twist_lo), float(twist_hi),
+                     float(fit.alpha_range_deg[0]), float(fit.alpha_range_deg[1]), grid,
+                     np.array(stencils, dtype=float), KINDS[kind], cut(per_point),
+                     *engine.arrays())
+
+    parts = compiled.run_split(part, m)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 class _Engine:
