@@ -109,10 +109,21 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     (the caller's numpy lookup then raises its error).
     """
     n = altitude.size
-    points = np.empty((3, n))
-    points[0], points[1], points[2] = altitude, mach, isa_dev
-    ok, n1, thrust, fuel = _compiled("_rated_points")(points, _arrays(rating), _arrays(pair))
-    return (n1, thrust, fuel) if ok else None
+    solve, table, engine = _compiled("_rated_points"), _arrays(rating), _arrays(pair)
+
+    def part(a: int, b: int) -> tuple[Any, ...]:
+        points = np.empty((3, b - a))
+        points[0], points[1], points[2] = altitude[a:b], mach[a:b], isa_dev[a:b]
+        return solve(points, table, engine)
+
+    parts = compiled.run_split(part, n)
+    if not all(found[0] for found in parts):
+        return None
+    if len(parts) == 1:
+        return parts[0][1:]
+    n1, thrust, fuel = (np.concatenate(pieces) for pieces in zip(*(p[1:] for p in parts),
+                                                                 strict=True))
+    return n1, thrust, fuel
 
 
 def level_state(pack: ThrustPack, mcr: Any, idle: Any, pair: Any, altitude: FloatArray,

@@ -47,11 +47,19 @@ def twist_terms(horner: FloatArray, mach: FloatArray, offset: FloatArray, order_
     -------
     ndarray, shape (p + 1, 3, k)
     """
-    out = np.empty((order_alpha + 1, 3, mach.size))
-    _compiled()(np.ascontiguousarray(horner, dtype=float), np.array(mach, dtype=float),
-                np.array(offset, dtype=float), order_twist, order_alpha,
-                float(mach_range[0]), float(mach_range[1]), out)
-    return out
+    n = mach.size
+    horner = np.ascontiguousarray(horner, dtype=float)
+    mach, offset = np.array(mach, dtype=float), np.array(offset, dtype=float)
+    solve = _compiled()
+
+    def part(a: int, b: int) -> FloatArray:
+        out = np.empty((order_alpha + 1, 3, b - a))
+        solve(horner, mach[a:b], offset[a:b], order_twist, order_alpha,
+              float(mach_range[0]), float(mach_range[1]), out)
+        return out
+
+    parts = compiled.run_split(part, n)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
 
 
 def _compiled() -> Callable[..., Any]:
