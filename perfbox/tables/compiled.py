@@ -151,6 +151,12 @@ def threads() -> int:
     given = os.environ.get(THREADS_ENVIRONMENT, "").strip()
     if given:
         return _thread_count(given, THREADS_ENVIRONMENT)
+    return _cores()
+
+
+@functools.cache
+def _cores() -> int:
+    """The cores this process may run on (once per process)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # (not on Linux)
@@ -170,6 +176,8 @@ def run_split(solve: Callable[[int, int], T], n: int) -> list[T]:
     the calling thread, the others each in a thread of its own, started for the call and
     joined before it returns (so that no thread outlives it: a process that forks later
     forks no pool). An exception in a part is raised here."""
+    if n < 2 * MIN_POINTS_PER_THREAD:  # (the common case, without a look at the threads)
+        return [solve(0, n)]
     parts = split(n)
     if len(parts) == 1:
         return [solve(0, n)]
