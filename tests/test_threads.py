@@ -101,3 +101,22 @@ def test_a_batch_flown_in_threads_is_the_one_thread_batch(threads_choice, monkey
         assert max(calls) == 3  # the calls were split
     for threads in (2, 3):
         pd.testing.assert_frame_equal(flown[threads], flown[1], check_exact=True)
+
+
+def test_a_study_runs_its_kernels_on_its_workers(threads_choice, monkeypatch) -> None:
+    # in-process chunks take the study's workers as the kernels' threads (one worker:
+    # one core), and the choice before is restored after
+    from perfbox.studies import execution
+
+    seen = []
+    monkeypatch.setattr(execution, "fly_chunk",
+                        lambda fly, aircraft, runs, study: seen.append(compiled.threads())
+                        or runs)
+    chunk = execution.Chunk(first=0, stop=1, runs=pd.DataFrame({"a": [1.0]}))
+    done = []
+    perfbox.set_threads(3)
+    for workers in (1, 2):
+        execution.run_chunks([chunk], fly=None, aircraft=None, study=None,
+                             on_done=lambda c, frame, ok: done.append(ok), workers=workers)
+    assert seen == [1, 2] and done == [True, True]
+    assert compiled.threads() == 3

@@ -7,13 +7,15 @@ executor, the number of workers or the order in which chunks complete.
 
 - ``workers = 1``, or a study of one chunk: in the calling process, chunk after
   chunk (a pool would start its workers, each importing the toolbox and loading
-  the aircraft, for a single task);
+  the aircraft, for a single task), the compiled kernels on ``workers`` threads
+  (:func:`perfbox.tables.compiled.set_threads`): one worker, one core;
 - ``workers = N > 1``: a :class:`concurrent.futures.ProcessPoolExecutor` with
   the ``spawn`` start method (the same on Linux, macOS and Windows; ``fly_batch``
   and the aircraft are sent once per worker by the pool initialiser, so they
   must be picklable: a module-level function, not a lambda). The workers start
-  with one BLAS/OpenMP thread each (:data:`WORKER_THREADS`), the pool being the
-  parallelism, and read the study's route and wind files once each;
+  with one BLAS/OpenMP thread and one kernel thread each (:data:`WORKER_THREADS`),
+  the pool being the parallelism, and read the study's route and wind files once
+  each;
 - ``executor = "dask"``: :class:`distributed.Client` on ``scheduler`` (an address
   such as ``tcp://10.0.0.5:8786``; the ``dask`` extra). The aircraft is
   scattered to every worker once; route and wind files are read on the
@@ -87,8 +89,8 @@ def _worker_task(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def _dask_task(fly: FlyBatch, aircraft: Any, study: Study, runs: pd.DataFrame) -> pd.DataFrame:
-    compiled.set_threads(1)  # the cluster's workers (and their threads) use its cores
-    return fly_chunk(fly, aircraft, runs, study)
+    with compiled.using_threads(1):  # the cluster's workers (and threads) use its cores
+        return fly_chunk(fly, aircraft, runs, study)
 
 
 def run_chunks(chunks: Iterable[Chunk], *, fly: FlyBatch, aircraft: Any, study: Study,
@@ -119,12 +121,14 @@ def run_chunks(chunks: Iterable[Chunk], *, fly: FlyBatch, aircraft: Any, study: 
             raise StudyError("executor 'dask' needs a scheduler address (--scheduler)")
         _run_dask(chunks, fly, aircraft, study, on_done, scheduler)
     elif workers <= 1:
-        _run_inline(chunks, fly, aircraft, study, on_done)
+        with compiled.using_threads(1):  # one worker: one core
+            _run_inline(chunks, fly, aircraft, study, on_done)
     else:
         pending = iter(chunks)
         head = list(itertools.islice(pending, 2))
-        if len(head) < 2:  # one chunk: no worker to start
-            _run_inline(head, fly, aircraft, study, on_done)
+        if len(head) < 2:  # one chunk: no worker to start; its solves take the threads
+            with compiled.using_threads(workers):
+                _run_inline(head, fly, aircraft, study, on_done)
         else:
             _run_pool(itertools.chain(head, pending), fly, aircraft, study, on_done, workers)
 

@@ -17,11 +17,12 @@ the cores; :func:`run_split`), with the same results bit for bit.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 from perfbox.errors import PerfboxError
@@ -132,6 +133,18 @@ def set_threads(count: int | None) -> int:
     global _threads
     _threads = None if count is None else _thread_count(count, "threads")
     return threads()
+
+
+@contextlib.contextmanager
+def using_threads(count: int) -> Iterator[int]:
+    """:func:`set_threads` ``count`` inside a ``with`` block, the choice before restored
+    after it."""
+    global _threads
+    before = _threads
+    try:
+        yield set_threads(count)
+    finally:
+        _threads = before
 
 
 def _thread_count(value: object, what: str) -> int:
