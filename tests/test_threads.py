@@ -31,6 +31,8 @@ def test_a_thread_count_is_a_whole_number_of_at_least_one(threads_choice, bad) -
 
 def test_the_choice_the_environment_and_the_cores(threads_choice, monkeypatch) -> None:
     assert perfbox.set_threads(3) == compiled.threads() == 3
+    assert perfbox.set_threads(np.int64(2)) == 2  # any integer
+    assert perfbox.set_threads(3) == 3
     monkeypatch.setenv(compiled.THREADS_ENVIRONMENT, "5")
     assert compiled.threads() == 3  # set_threads wins
     assert perfbox.set_threads(None) == 5

@@ -10,7 +10,8 @@ one process-wide choice (:func:`set_kernel`, else the environment variable
 compiled (or loaded from numba's cache beside its module), on its first use, never by
 ``import perfbox``.
 
-The compiled trim solver and twist search release the GIL: a call with many points is
+The compiled kernels that take many points at once (the trim solver, the twist search,
+the winglet terms, the rated engine lookups) release the GIL: a call with many points is
 split into parts solved in threads (:func:`set_threads`, else ``PERFBOX_THREADS``, else
 the cores; :func:`run_split`), with the same results bit for bit.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib.util
+import operator
 import os
 import threading
 from collections.abc import Callable, Iterator
@@ -109,10 +111,11 @@ T = TypeVar("T")
 def set_threads(count: int | None) -> int:
     """Choose how many threads a large compiled solve may use, for the whole process.
 
-    The compiled trim solver and twist search run their points one at a time in code
-    that releases the GIL; a call with many points (the trims of a large batch) is split
-    into contiguous parts solved in threads, and the parts' results joined in order: the
-    same numbers, bit for bit, as one thread gives (every point is solved on its own).
+    The compiled trim solver, twist search, winglet terms and rated engine lookups run
+    their points one at a time in code that releases the GIL; a call with many points
+    (the trims of a large batch) is split into contiguous parts solved in threads, and
+    the parts' results joined in order: the same numbers, bit for bit, as one thread
+    gives (every point is solved on its own).
 
     Parameters
     ----------
@@ -148,11 +151,13 @@ def using_threads(count: int) -> Iterator[int]:
 
 
 def _thread_count(value: object, what: str) -> int:
-    try:
-        count = int(str(value).strip()) if isinstance(value, str) else value
-    except ValueError:
-        count = None
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+    count = None
+    if not isinstance(value, bool):
+        try:
+            count = int(value.strip()) if isinstance(value, str) else operator.index(value)
+        except (TypeError, ValueError):
+            count = None
+    if count is None or count < 1:
         raise PerfboxError(f"{what} = {value!r} must be a whole number of threads, at least 1")
     return count
 
