@@ -3,6 +3,7 @@ and their bounds, the scenarios' wind and route columns, and their checks."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -17,6 +18,7 @@ from perfbox.errors import EnvelopeError
 from perfbox.flight.inputs import (
     PROFILE_FIELDS,
     SCENARIO_DEFAULTS,
+    FlightProfile,
     envelope_errors,
     flag_rows,
     profile_arrays,
@@ -145,8 +147,14 @@ def prepare_scenarios(frame: pd.DataFrame, route: Route | None, wind: WindModel 
     return frame, wind
 
 
-def input_errors(model: FlightModel, frame: pd.DataFrame) -> tuple[dict, dict, Any, IntArray]:
-    p = profile_arrays(frame)
+def input_errors(model: FlightModel, frame: pd.DataFrame,
+                 profiles: Sequence[FlightProfile] | None = None
+                 ) -> tuple[dict, dict, Any, IntArray]:
+    """The profile and scenario arrays of ``frame``, the message of each row that cannot
+    be flown ('' if fine) and the strategy codes; ``profiles``: the frame's profile
+    columns as the profiles they were made of (read from them, faster than from the
+    frame's columns, the same arrays)."""
+    p = profile_arrays(frame if profiles is None else profiles)
     s = scenario_arrays(frame)
     msg = envelope_errors(model.limits, p, s)
     try:

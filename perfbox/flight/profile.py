@@ -403,7 +403,9 @@ def fly(
     frame["step_climbs"] = pd.Series([profile.step_climbs], dtype=object)
     steps = step_options(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
     frame, wind_model = prepare_scenarios(frame, route, wind)
-    checked = input_errors(model, frame)
+    # the profile columns as prepare_scenarios leaves them: a route sets the distance
+    flown = profile if route is None else replace(profile, total_distance_km=route.length_km)
+    checked = input_errors(model, frame, [flown])
     _destination(checked[0], checked[2], route, _descent_flag(descent), model.aircraft is None)
     if checked[2][0]:
         raise EnvelopeError(checked[2][0])
