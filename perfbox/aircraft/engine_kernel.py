@@ -119,11 +119,7 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     parts = compiled.run_split(part, n)
     if not all(found[0] for found in parts):
         return None
-    if len(parts) == 1:
-        return parts[0][1:]
-    n1, thrust, fuel = (np.concatenate(pieces) for pieces in zip(*(p[1:] for p in parts),
-                                                                 strict=True))
-    return n1, thrust, fuel
+    return compiled.joined([found[1:] for found in parts])
 
 
 def level_state(pack: ThrustPack, mcr: Any, idle: Any, pair: Any, altitude: FloatArray,

@@ -27,6 +27,8 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
+import numpy as np
+
 from perfbox.errors import PerfboxError
 
 KERNELS = ("auto", "numpy", "numba")
@@ -220,6 +222,30 @@ def run_split(solve: Callable[[int, int], T], n: int) -> list[T]:
     if failed:
         raise failed[0]
     return found
+
+
+def part_of(values: Any, start: int, stop: int) -> Any:
+    """The points ``start:stop`` of an array whose last axis runs over the points: the
+    array itself when they are all of them, else a C-contiguous copy (the layout the
+    kernels are compiled for)."""
+    if start == 0 and stop == values.shape[-1]:
+        return values
+    return np.ascontiguousarray(values[..., start:stop])
+
+
+def joined(parts: list[Any]) -> Any:
+    """The results of :func:`run_split`'s parts as one: an array, or each array of a
+    tuple, joined along its last axis (the points) in the parts' order."""
+    if len(parts) == 1:
+        return parts[0]
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate(pieces, axis=-1) for pieces in zip(*parts, strict=True))
+    return np.concatenate(parts, axis=-1)
+
+
+def run_joined(solve: Callable[[int, int], T], n: int) -> T:
+    """:func:`run_split` of ``solve``, its parts' results :func:`joined`."""
+    return joined(run_split(solve, n))
 
 
 class PerPoint:

@@ -312,19 +312,13 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
     max_step = np.ascontiguousarray(max_step, dtype=float)
 
     def part(a: int, b: int) -> tuple[Any, ...]:
-        whole = a == 0 and b == n  # (a part's arrays are copies: the kernel's layout)
-        return solve(x0 if whole else np.ascontiguousarray(x0[:, a:b]),
-                     data if whole else np.ascontiguousarray(data[:, a:b]),
-                     _UNKNOWN_CODE[s.unknown], max_step, float(tol), int(max_iter),
-                     constants, tables, twist,
-                     g if whole or not twist else np.ascontiguousarray(g[:, :, a:b]),
-                     float(alpha_range[0]), float(alpha_range[1]), s.config is not None,
-                     config)
+        cut = compiled.part_of
+        return solve(cut(x0, a, b), cut(data, a, b), _UNKNOWN_CODE[s.unknown], max_step,
+                     float(tol), int(max_iter), constants, tables, twist,
+                     cut(g, a, b) if twist else g, float(alpha_range[0]),
+                     float(alpha_range[1]), s.config is not None, config)
 
-    parts = compiled.run_split(part, n)
-    x, residual, converged, iterations, in_range = (
-        parts[0] if len(parts) == 1 else
-        tuple(np.concatenate(pieces, axis=-1) for pieces in zip(*parts, strict=True)))
+    x, residual, converged, iterations, in_range = compiled.run_joined(part, n)
     problem.in_range[:] = in_range
     return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
 

@@ -121,8 +121,8 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
     horner, grid = np.ascontiguousarray(fit._horner), np.ascontiguousarray(grid, dtype=float)
 
     def part(a: int, b: int) -> FloatArray:
-        def cut(values: FloatArray) -> FloatArray:  # the points a:b (a copy, C order)
-            return values if a == 0 and b == m else np.ascontiguousarray(values[..., a:b])
+        def cut(values: FloatArray) -> FloatArray:
+            return compiled.part_of(values, a, b)
         return solve(cut(x0), cut(r0), cut(jac), cut(data), kernel._UNKNOWN_CODE[s.unknown],
                      constants, tables, horner, fit.order_twist, fit.order_alpha,
                      float(fit.mach_range[0]), float(fit.mach_range[1]),
@@ -131,8 +131,7 @@ def search(aircraft: Aircraft, solution: TrimSolution, *, kind: str, grid: Float
                      np.array(stencils, dtype=float), KINDS[kind], cut(per_point),
                      *engine.arrays())
 
-    parts = compiled.run_split(part, m)
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return compiled.run_joined(part, m)
 
 
 class _Engine:
@@ -193,6 +192,7 @@ def _compiled() -> Callable[..., Any]:
         winglet_kernel._compiled()
         imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
         imported["_terms"] = winglet_kernel._terms
+        imported["_mach_rows"] = winglet_kernel._mach_rows
         imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
         imported.update({name: getattr(engine_kernel, name) for name in _FROM_ENGINE})
         compiled.jit_functions(globals(), _per_point.names, _INLINE, imported=imported)
@@ -206,7 +206,7 @@ _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
 _locate_one, _blend = grid_kernel._locate_one, grid_kernel._blend
 _thrust_nodes, _n1_in_nodes = engine_kernel._thrust_nodes, engine_kernel._n1_in_nodes
-_terms = winglet_kernel._terms
+_terms, _mach_rows = winglet_kernel._terms, winglet_kernel._mach_rows
 
 
 # ------------------------------------------------------------------ per point
@@ -380,6 +380,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
     n = x0.shape[1]
     out = np.empty(n)
     q = np.empty(horner.shape[0])
+    powers = np.empty(horner.shape[1])
     g = np.zeros((p_alpha + 1, 3, 1))
     n_grid, n_stages = grid.size, stencils.size
     values = np.empty(n_grid)
@@ -399,13 +400,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         mach_point = data[_MACH, k]
         mach = mach_lo if mach_point < mach_lo else (
             mach_hi if mach_point > mach_hi else mach_point)
-        for row in range(horner.shape[0]):
-            acc = horner[row, 0] * 1.0
-            power = 1.0
-            for i in range(1, horner.shape[1]):
-                power = power * mach
-                acc += horner[row, i] * power
-            q[row] = acc
+        _mach_rows(horner, mach, powers, q)
         clean = _table_values(tables, constants, x0[0, k], x0[1, k], mach_point)
         angles = _angles(clean[6], x0[0, k])
         state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)

@@ -58,8 +58,7 @@ def twist_terms(horner: FloatArray, mach: FloatArray, offset: FloatArray, order_
               float(mach_range[0]), float(mach_range[1]), out)
         return out
 
-    parts = compiled.run_split(part, n)
-    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
+    return compiled.run_joined(part, n)
 
 
 def _compiled() -> Callable[..., Any]:
@@ -67,7 +66,7 @@ def _compiled() -> Callable[..., Any]:
     from numba's cache) once (the twist search calls :func:`_terms`)."""
     global _driver
     if _driver is None:
-        compiled.jit_functions(globals(), _per_point.names, ("_terms",))
+        compiled.jit_functions(globals(), _per_point.names, ("_terms", "_mach_rows"))
         _driver = globals()["_terms_points"]
     return _driver
 
@@ -88,6 +87,20 @@ def _terms(q: FloatArray, x: float, n_twist: int, p_alpha: int, g: FloatArray, k
 
 
 @_per_point
+def _mach_rows(horner: FloatArray, mach: float, powers: FloatArray, q: FloatArray) -> None:
+    """``q[row] = Σ_i H[row, i] M^i``, every row's Mach polynomial at one Mach number (the
+    caller clamps it), with the powers of ``M`` in ``powers``."""
+    powers[0] = 1.0
+    for i in range(1, powers.size):
+        powers[i] = powers[i - 1] * mach
+    for row in range(horner.shape[0]):
+        acc = horner[row, 0] * 1.0
+        for i in range(1, powers.size):
+            acc += horner[row, i] * powers[i]
+        q[row] = acc
+
+
+@_per_point
 def _terms_points(horner: FloatArray, mach: FloatArray, offset: FloatArray, n_twist: int,
                   p_alpha: int, mach_lo: float, mach_hi: float, out: FloatArray) -> None:
     """Fill ``out[l, c, k]``: at each point the Mach polynomial ``Σ_i H[row, i] M^i`` of
@@ -98,12 +111,5 @@ def _terms_points(horner: FloatArray, mach: FloatArray, offset: FloatArray, n_tw
     for k in range(mach.size):
         m = mach[k]
         m = mach_lo if m < mach_lo else (mach_hi if m > mach_hi else m)
-        powers[0] = 1.0
-        for i in range(1, powers.size):
-            powers[i] = powers[i - 1] * m
-        for row in range(horner.shape[0]):
-            acc = horner[row, 0] * 1.0
-            for i in range(1, powers.size):
-                acc += horner[row, i] * powers[i]
-            q[row] = acc
+        _mach_rows(horner, m, powers, q)
         _terms(q, offset[k], n_twist, p_alpha, out, k)
