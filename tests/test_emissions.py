@@ -181,8 +181,12 @@ def test_flight_nox_is_the_integral_of_ei_over_the_fuel(flight, ac, data) -> Non
     # the history's EI column is BFFM2 at each node's state (fuel flow per engine)
     ei = bffm2(data, fuel_flow_kgps=h["fuel_flow_kgps"].to_numpy() / 2,
                altitude_ft=h["altitude_ft"].to_numpy(), mach=h["mach"].to_numpy())
-    # (1e-8: the history rounds the node altitude through ft and back)
-    np.testing.assert_allclose(h["ei_nox_g_per_kg"], ei["nox"], rtol=1e-8)
+    # (1e-5: in an acceleration at a vertical speed a node's trim may lie up to 5 cm below
+    # or above its recorded altitude, the Picard iteration's predicted stop, which moves
+    # BFFM2's EI by about 1e-4 per metre; elsewhere they agree to the ft rounding, 1e-8)
+    np.testing.assert_allclose(h["ei_nox_g_per_kg"], ei["nox"], rtol=1e-5)
+    steady = h["segment"].to_numpy() != "accel"
+    np.testing.assert_allclose(h["ei_nox_g_per_kg"][steady], ei["nox"][steady], rtol=1e-8)
     # an independent quadrature in time of EI x W_f over the history rows (0.5 %:
     # the rows skip each segment's end node, where the rates jump)
     rate = 1e-3 * h["ei_nox_g_per_kg"] * h["fuel_flow_kgps"]

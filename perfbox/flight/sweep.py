@@ -14,7 +14,7 @@ The masses (and altitudes) along the segment enter the trims, so the sweep
 repeats — Picard iteration, each pass warm-started from the previous one —
 until no node's mass moves by more than :data:`MASS_TOLERANCE_KG` (nor its
 altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
-frozen. Where only the masses move between passes, a sweep whose twist is
+frozen. Where the wind does not depend on the course, a sweep whose twist is
 settled also stops when its last change is small (:data:`PREDICTED_STOP`) and
 the contraction its first two passes measured predicts the next change within
 the tolerance. Typically 2–4 passes. The strategies choose each node's twist in
@@ -64,9 +64,9 @@ TWIST_PASS = 2
 """The pass in which the strategies choose the twist (the passes before fly the reference
 twist; the later ones keep the choice)."""
 PREDICTED_STOP = 50.0
-"""A sweep in which only the masses move also stops when its last pass moved no node's
-mass by more than this many tolerances (50 g) and its measured contraction predicts the
-next pass to move none by more than one."""
+"""A sweep also stops when its last pass moved no node's mass (or altitude) by more than
+this many tolerances (50 g, 5 cm) and its measured contraction predicts the next pass to
+move none by more than one (not where the wind depends on the course)."""
 MAX_CONTRACTION = 0.5
 """The largest contraction rate (change of a pass over the change of the one before) at
 which a sweep stops on its predicted next change rather than on its last one."""
@@ -245,6 +245,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     nodes = trimmed = rates = bad = None
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
+    # (a wind along the course moves the conditions with the distances: no prediction)
+    predictable = scenarios.wind_model is None or not scenarios.wind_model.needs_course
     limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
@@ -304,7 +306,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             steady = change == 0.0
             moved = np.maximum(moved, change / TWIST_TOLERANCE_DEG)
         converged = moved <= 1.0
-        if reuse and rho is not None:
+        if predictable and rho is not None:
             # or, the twist held, the next pass would move no node by more than the
             # tolerance (these masses are within rho / (1 - rho) times the change)
             with np.errstate(invalid="ignore", over="ignore"):
