@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import tempfile
 from dataclasses import replace
 
 import numpy as np
@@ -282,9 +283,17 @@ def test_a_raising_chunk_keeps_every_other_chunks_results():
                                   _comparable(clean)[~bad.to_numpy()])
 
 
-def test_a_chunk_whose_worker_dies_is_retried_then_recorded_and_the_rest_kept(tmp_path):
+def test_a_chunk_whose_worker_dies_is_retried_then_recorded_and_the_rest_kept(tmp_path,
+                                                                              monkeypatch):
     clean = run(mc_study())
-    broken = run(mc_study(), workers=2, fly_batch=DyingFlight(victim=7), out=tmp_path)
+    spool = tmp_path / "spool"  # where the pool's aircraft file goes
+    spool.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(spool))
+    broken = run(mc_study(), workers=2, fly_batch=DyingFlight(victim=7),
+                 out=tmp_path / "out")
+    # the workers of every pool (one more after each death) read the one aircraft file,
+    # removed at the end
+    assert list(spool.iterdir()) == []
     lost = broken.results["scenario_id"].between(6, 8)
     assert (broken.results.loc[lost, "status"] == "failed").all()
     assert broken.results.loc[lost, "error"].str.contains("chunk failed twice").all()
@@ -292,7 +301,7 @@ def test_a_chunk_whose_worker_dies_is_retried_then_recorded_and_the_rest_kept(tm
     pd.testing.assert_frame_equal(_comparable(broken)[kept.to_numpy()],
                                   _comparable(clean)[kept.to_numpy()])
     assert len(broken.failures) == 9
-    chunks = sorted(p.name for p in (tmp_path / "chunks").glob("scenarios_*"))
+    chunks = sorted(p.name for p in (tmp_path / "out" / "chunks").glob("scenarios_*"))
     assert len(chunks) == 7 and not any("0000006-" in name for name in chunks)
 
 

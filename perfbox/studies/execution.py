@@ -12,7 +12,11 @@ executor, the number of workers or the order in which chunks complete.
 - ``workers = N > 1``: a :class:`concurrent.futures.ProcessPoolExecutor` with
   the ``spawn`` start method (the same on Linux, macOS and Windows; ``fly_batch``
   and the aircraft are sent once per worker by the pool initialiser, so they
-  must be picklable: a module-level function, not a lambda). The workers start
+  must be picklable: a module-level function, not a lambda). The aircraft goes
+  through a temporary file, pickled once, that each worker reads as it starts
+  (removed when the pool is done): a worker's start-up data then fit in the pipe
+  it reads them from, so starting it does not wait for its imports, and the
+  workers start side by side rather than one after the other. The workers start
   with one BLAS/OpenMP thread and one kernel thread each (:data:`WORKER_THREADS`),
   the pool being the parallelism, and read the study's route and wind files once
   each;
@@ -37,6 +41,8 @@ from __future__ import annotations
 import itertools
 import multiprocessing
 import os
+import pickle
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -44,6 +50,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -71,7 +78,9 @@ OnDone = Callable[[Chunk, pd.DataFrame, bool], None]
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(fly: FlyBatch, aircraft: Any, study: Study) -> None:
+def _init_worker(fly: FlyBatch, aircraft_file: Path, study: Study) -> None:
+    with open(aircraft_file, "rb") as stream:
+        aircraft = pickle.load(stream)
     _WORKER.update(fly=fly, aircraft=aircraft, study=study)
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
 
@@ -179,17 +188,37 @@ class _Pool(ProcessPoolExecutor):
             return super().submit(fn, *args, **kwargs)
 
 
-def _pool(fly: FlyBatch, aircraft: Any, study: Study, workers: int) -> ProcessPoolExecutor:
+@contextmanager
+def _shipped(aircraft: Any) -> Iterator[Path]:
+    """The aircraft pickled into a temporary file, for the pool's workers to read; the
+    file is removed on leaving."""
+    handle, name = tempfile.mkstemp(prefix="perfbox-aircraft-", suffix=".pickle")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            pickle.dump(aircraft, stream, protocol=pickle.HIGHEST_PROTOCOL)
+        yield Path(name)
+    finally:
+        os.unlink(name)
+
+
+def _pool(fly: FlyBatch, aircraft_file: Path, study: Study, workers: int
+          ) -> ProcessPoolExecutor:
     return _Pool(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                 initializer=_init_worker, initargs=(fly, aircraft, study))
+                 initializer=_init_worker, initargs=(fly, aircraft_file, study))
 
 
 def _run_pool(chunks: Iterable[Chunk], fly: FlyBatch, aircraft: Any, study: Study,
               on_done: OnDone, workers: int) -> None:
     """Fly on a process pool; chunks whose task raised are retried one at a time."""
+    with _shipped(aircraft) as aircraft_file:
+        _run_shipped(chunks, fly, aircraft_file, study, on_done, workers)
+
+
+def _run_shipped(chunks: Iterable[Chunk], fly: FlyBatch, aircraft_file: Path, study: Study,
+                 on_done: OnDone, workers: int) -> None:
     retry: list[Chunk] = []
     pending: Iterator[Chunk] = iter(chunks)
-    pool = _pool(fly, aircraft, study, workers)
+    pool = _pool(fly, aircraft_file, study, workers)
     running: dict[Future[pd.DataFrame], Chunk] = {}
     try:
         while True:
@@ -221,14 +250,14 @@ def _run_pool(chunks: Iterable[Chunk], fly: FlyBatch, aircraft: Any, study: Stud
                 retry.extend(running.values())
                 running.clear()
                 pool.shutdown(wait=False, cancel_futures=True)
-                pool = _pool(fly, aircraft, study, workers)
+                pool = _pool(fly, aircraft_file, study, workers)
         for chunk in sorted(retry, key=lambda c: c.first):
-            pool = _retry(pool, chunk, fly, aircraft, study, on_done, workers)
+            pool = _retry(pool, chunk, fly, aircraft_file, study, on_done, workers)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _retry(pool: ProcessPoolExecutor, chunk: Chunk, fly: FlyBatch, aircraft: Any,
+def _retry(pool: ProcessPoolExecutor, chunk: Chunk, fly: FlyBatch, aircraft_file: Path,
            study: Study, on_done: OnDone, workers: int) -> ProcessPoolExecutor:
     """The second and last attempt at a chunk, alone on the pool."""
     try:
@@ -236,7 +265,7 @@ def _retry(pool: ProcessPoolExecutor, chunk: Chunk, fly: FlyBatch, aircraft: Any
     except BrokenProcessPool as exc:
         on_done(chunk, failed_chunk(chunk.runs, exc), False)
         pool.shutdown(wait=False, cancel_futures=True)
-        return _pool(fly, aircraft, study, workers)
+        return _pool(fly, aircraft_file, study, workers)
     except Exception as exc:
         on_done(chunk, failed_chunk(chunk.runs, exc), False)
     else:
