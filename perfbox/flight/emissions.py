@@ -123,26 +123,25 @@ class EmissionsHistory(History):
             self._integrate(p, ei)
 
     def _integrate(self, p: _Segment, ei: dict[str, FloatArray]) -> None:
-        """One segment's emitted masses by the trapezoidal rule over its fuel burned."""
+        """One segment's emitted masses by the trapezoidal rule over its fuel burned (the
+        species side by side: the rows of (species, nodes) arrays)."""
         r, k, ids = p.rows, p.cols, p.ids
         same = np.zeros(r.size, dtype=bool)
         same[1:] = r[1:] == r[:-1]
-        dm = np.zeros(r.size)
-        dm[1:] = np.diff(p.burned)
+        dm = np.diff(p.burned)
         ends = np.append(np.flatnonzero(~same)[1:] - 1, r.size - 1)
-        grid = np.zeros(p.shape)  # (rows, nodes): each row summed on its own
-        cum = {}
-        for s in BFFM2_SPECIES:
-            inc = np.zeros(r.size)
-            inc[1:] = 0.5 * (ei[s][1:] + ei[s][:-1]) * dm[1:]
-            inc[~same] = 0.0
-            grid[:] = 0.0
-            grid[r, k] = inc
-            cum[s] = self.totals[s][ids] + np.cumsum(grid, axis=1)[r, k]
-            self.totals[s][ids[ends]] = cum[s][ends]
+        e = np.stack([ei[s] for s in BFFM2_SPECIES])
+        inc = np.zeros(e.shape)
+        inc[:, 1:] = 0.5 * (e[:, 1:] + e[:, :-1]) * dm
+        inc[:, ~same] = 0.0
+        grid = np.zeros((len(BFFM2_SPECIES), *p.shape))  # (species, rows, nodes): each row
+        grid[:, r, k] = inc                               # summed on its own
+        before = np.stack([self.totals[s][ids] for s in BFFM2_SPECIES])
+        cum = before + np.cumsum(grid, axis=2)[:, r, k]
+        for j, s in enumerate(BFFM2_SPECIES):
+            self.totals[s][ids[ends]] = cum[j, ends]
         if self.enabled:
-            values = np.stack([*(1e3 * ei[s] for s in BFFM2_SPECIES),
-                               *(cum[s] for s in BFFM2_SPECIES)], axis=1)
+            values = np.concatenate((1e3 * e, cum)).T
             self.node_chunks.append(values[p.inner])
             for j in np.flatnonzero(~p.inner):
                 self.node_final[int(ids[j])] = values[j]

@@ -243,6 +243,10 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     twist = None
     warm = unknowns if unknowns is not None and unknowns.shape[-1] == rows.size else None
     nodes = trimmed = rates = bad = None
+    # once some scenarios have converged, each pass trims the others' nodes only: their
+    # conditions and trims are kept per pass, (positions, nodes, trims), and laid over the
+    # last pass of every node once, at the end
+    layers: list[tuple[IntArray, NodeConditions, TrimmedNodes]] = []
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
     # (a wind along the course moves the conditions with the distances: no prediction)
@@ -253,24 +257,39 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     first_moved = rho = None
     for passes in range(1, max_passes + 1):
         sel = None if nodes is None else ~done[rows]
+        whole = sel is None or sel.all()
         prior = None
         if reuse and nodes is not None and trimmed is not None:
-            prior = (nodes, trimmed, None if sel is None or sel.all() else np.flatnonzero(sel))
-        if sel is None or sel.all():
+            if layers:  # the nodes trimmed now are among those of the last pass
+                at, last_nodes, last_trimmed = layers[-1]
+                picked = np.flatnonzero(sel[at])
+                prior = (last_nodes, last_trimmed, None if picked.size == at.size else picked)
+            else:
+                prior = (nodes, trimmed, None if whole else np.flatnonzero(sel))
+        if whole:
             nodes, trimmed, rates, bad = _pass(segment, model, scenarios, idx, s, y, rows, cols,
                                                twist, warm, passes == TWIST_PASS, exempt,
                                                prior)
+            assert trimmed is not None
+            flown = twist = trimmed.twist_deg
+            warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
         else:
             # a converged scenario is frozen: trim only the nodes of the others
-            part = _pass(segment, model, scenarios, idx, s, y, rows[sel], cols[sel],
-                         None if twist is None else twist[sel],
-                         None if warm is None else warm[:, sel], passes == TWIST_PASS,
-                         None if exempt is None else exempt[sel], prior)
-            nodes, trimmed, rates, bad = (_merge(a, b, sel) for a, b in
-                                          zip((nodes, trimmed, rates, bad), part, strict=True))
-        assert trimmed is not None and rates is not None and bad is not None
-        flown = twist = trimmed.twist_deg
-        warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
+            assert sel is not None and rates is not None and bad is not None
+            at = np.flatnonzero(sel)
+            part_nodes, part_trimmed, part_rates, part_bad = _pass(
+                segment, model, scenarios, idx, s, y, rows[sel], cols[sel],
+                None if twist is None else twist[sel], None if warm is None else warm[:, sel],
+                passes == TWIST_PASS, None if exempt is None else exempt[sel], prior)
+            layers.append((at, part_nodes, part_trimmed))
+            rates[:, at] = part_rates
+            bad[at] = part_bad
+            flown = twist = _put(flown, part_trimmed.twist_deg, at)
+            if warm is not None and part_trimmed.attitude is not None:
+                warm = _put(warm, part_trimmed.attitude.warm_start, at)
+            else:
+                warm = None
+        assert rates is not None and bad is not None
         first = _first_bad(bad, rows, cols, (m, k))
         # A node that stops the segment with a valid trim keeps its rates, so that its own
         # state (and so the stop decision) is integrated consistently; past it, nothing is.
@@ -319,6 +338,9 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         if done.all():
             break
     assert nodes is not None and trimmed is not None and bad is not None
+    if layers:
+        nodes, trimmed = (_overlay(base, [(a, layer[j]) for a, *layer in layers])
+                          for j, base in enumerate((nodes, trimmed)))
     if commanded is not None:
         trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
                           > actuator.HELD_TOLERANCE_DEG)
@@ -351,13 +373,30 @@ _FIELDS: dict[type, tuple[str, ...]] = {}
 """The init fields of each dataclass :func:`per_node` has met (none for other types)."""
 
 
-def _merge(old: Any, new: Any, sel: BoolArray) -> Any:
-    """``old`` with the entries ``sel`` (along the last axis) replaced by ``new``."""
-    def put(o: FloatArray, n: FloatArray) -> FloatArray:
-        out = np.array(o, dtype=np.result_type(o, n))
-        out[..., sel] = n
+def _put(whole: Any, part: Any, at: IntArray) -> Any:
+    """A copy of the per-node array ``whole`` with the nodes ``at`` (last axis) set to
+    ``part`` (None where either is None)."""
+    if whole is None or part is None:
+        return None
+    out = np.array(whole, dtype=np.result_type(whole, part))
+    out[..., at] = part
+    return out
+
+
+def _overlay(base: Any, layers: list[tuple[IntArray, Any]]) -> Any:
+    """``base`` (a pass's containers over every node) with each layer's nodes ``at`` (along
+    the last axis) replaced by its values, layer after layer, field by field."""
+    def put(o: FloatArray, *parts: FloatArray) -> FloatArray:
+        out = np.array(o, dtype=np.result_type(o, *parts))
+        for (at, _), part in zip(layers, parts, strict=True):
+            out[..., at] = part
         return out
-    return per_node(put, sel.size, old, new)
+    return per_node(put, _size(base), base, *(layer for _, layer in layers))
+
+
+def _size(container: NodeConditions | TrimmedNodes) -> int:
+    return int(container.scenario.size if isinstance(container, NodeConditions)
+               else container.converged.size)
 
 
 def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
