@@ -560,9 +560,11 @@ def sweep(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
         again = (first2 <= last) & (stopped == "")
         for r in np.flatnonzero(again):
             stopped[r], reason[r] = "failed", f"{segment.label}: no trim after the cut"
+    # what the node model made for a later pass of these nodes serves no one after the
+    # sweep: dropped, it is neither held nor carried through the cuts and reorderings
     return SweptSegment(segment=segment, idx=idx, s=s, y=y, last=last, rows=_rows(last),
-                        cols=_cols(last), nodes=nodes, trimmed=trimmed, stopped=stopped,
-                        reason=reason, passes=passes)
+                        cols=_cols(last), nodes=nodes, trimmed=replace(trimmed, inputs=None),
+                        stopped=stopped, reason=reason, passes=passes)
 
 
 def _rows(last: IntArray) -> IntArray:
