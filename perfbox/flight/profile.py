@@ -133,7 +133,10 @@ def _run(
     wind: WindModel | None = None,
     checked: tuple[dict, dict, Any, IntArray] | None = None,
     descent: bool | None = None,
-) -> tuple[pd.DataFrame, dict[Any, pd.DataFrame], Sequence]:
+    single: bool = False,
+) -> tuple[pd.DataFrame | pd.Series, dict[Any, pd.DataFrame], Sequence]:
+    """Fly the scenarios of ``frame``: their summary (a Series for the one scenario of
+    ``single``, as the row of the summary frame), histories by index label and run."""
     p, s, msg, codes = checked or input_errors(model, frame)
     _destination(p, msg, route, descent, model.aircraft is None)
     dvdt = p["accel_dvdt_kt_per_s"]
@@ -202,7 +205,12 @@ def _run(
         ordered.update(before.get(name, {}))
         ordered[name] = values
         ordered.update(after.get(name, {}))
-    summary = pd.DataFrame(ordered, index=frame.index)
+    if single:
+        summary: pd.DataFrame | pd.Series = pd.Series(
+            {name: values[0] for name, values in ordered.items()}, name=frame.index[0],
+            dtype=object)
+    else:
+        summary = pd.DataFrame(ordered, index=frame.index)
     frames = seq.history.frames() if histories else []
     if seq.descent is not None:
         frames = [configuration_columns(f) for f in frames]
@@ -410,10 +418,12 @@ def fly(
     if checked[2][0]:
         raise EnvelopeError(checked[2][0])
     summary, histories, run = _run(model, frame, steps, histories=True, route=route,
-                                   wind=wind_model, checked=checked, descent=descent)
+                                   wind=wind_model, checked=checked, descent=descent,
+                                   single=True)
+    assert isinstance(summary, pd.Series)
     waypoints = (None if route is None else
                  _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
-    return FlightResult(history=histories[0], summary=summary.iloc[0], profile=profile,
+    return FlightResult(history=histories[0], summary=summary, profile=profile,
                         waypoints=waypoints)
 
 
