@@ -240,7 +240,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         y = replace(y, mass=guess.mass - guess.mass[:, :1] + y0.mass[:, None])
     start = np.stack((y0.t, y0.x, y0.mass, y0.h))
     done = np.zeros(m, dtype=bool)
-    twist = None
+    twist = flown = None
     warm = unknowns if unknowns is not None and unknowns.shape[-1] == rows.size else None
     nodes = trimmed = rates = bad = None
     # once some scenarios have converged, each pass trims the others' nodes only: their

@@ -78,11 +78,13 @@ OnDone = Callable[[Chunk, pd.DataFrame, bool], None]
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(fly: FlyBatch, aircraft_file: Path, study: Study) -> None:
+def _init_worker(fly: FlyBatch, aircraft_file: Path, study: Study, parent: int) -> None:
+    # watched first, against the run's own process id: a run killed while this worker
+    # starts (before it reads the aircraft) leaves no worker behind
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
     with open(aircraft_file, "rb") as stream:
         aircraft = pickle.load(stream)
     _WORKER.update(fly=fly, aircraft=aircraft, study=study)
-    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
 
 
 def _exit_with_parent(parent: int) -> None:
@@ -204,7 +206,7 @@ def _shipped(aircraft: Any) -> Iterator[Path]:
 def _pool(fly: FlyBatch, aircraft_file: Path, study: Study, workers: int
           ) -> ProcessPoolExecutor:
     return _Pool(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                 initializer=_init_worker, initargs=(fly, aircraft_file, study))
+                 initializer=_init_worker, initargs=(fly, aircraft_file, study, os.getpid()))
 
 
 def _run_pool(chunks: Iterable[Chunk], fly: FlyBatch, aircraft: Any, study: Study,
