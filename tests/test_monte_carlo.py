@@ -10,7 +10,11 @@ from __future__ import annotations
 import copy
 import math
 import os
+import signal
+import subprocess
+import sys
 import tempfile
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -303,6 +307,49 @@ def test_a_chunk_whose_worker_dies_is_retried_then_recorded_and_the_rest_kept(tm
     assert len(broken.failures) == 9
     chunks = sorted(p.name for p in (tmp_path / "out" / "chunks").glob("scenarios_*"))
     assert len(chunks) == 7 and not any("0000006-" in name for name in chunks)
+
+
+KILLED_AS_ITS_WORKERS_START = """
+import os, signal
+from perfbox.studies import execution
+from perfbox.studies.run import load_study
+
+if __name__ == "__main__":
+    with execution._shipped({"stand-in": "aircraft"}) as path:
+        pool = execution._pool(len, path, load_study("winglet_climb_50"), 2)
+        pool.submit(len, [])  # each submit starts a worker
+        pool.submit(len, [])
+        print(*pool._processes, flush=True)
+        os.kill(os.getpid(), signal.SIGKILL)  # the run dies before its workers are up
+"""
+
+
+def _running(pid: int) -> bool:
+    """Whether the process ``pid`` runs (a zombie, which init may never reap, does not)."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            return next(line.split()[1] for line in status if line.startswith("State:")) != "Z"
+    except (FileNotFoundError, ProcessLookupError, StopIteration):
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_run_killed_while_its_workers_start_leaves_no_worker_behind(tmp_path):
+    script = tmp_path / "killed.py"
+    script.write_text(KILLED_AS_ITS_WORKERS_START)
+    # (stdout to a file: a worker left behind would hold a pipe open)
+    with open(tmp_path / "workers.txt", "w") as out:
+        subprocess.run([sys.executable, str(script)], stdout=out, check=False, timeout=120,
+                       env={**os.environ, "TMPDIR": str(tmp_path)})
+    workers = [int(pid) for pid in (tmp_path / "workers.txt").read_text().split()]
+    assert len(workers) == 2
+    deadline = time.monotonic() + 30.0  # a worker starts in 1-2 s, then sees the run gone
+    while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [pid for pid in workers if _running(pid)]
+    for pid in left:  # not left to the other tests
+        os.kill(pid, signal.SIGKILL)
+    assert left == []
 
 
 def test_the_shipped_monte_carlo_study_flies_on_two_workers_as_on_one():
