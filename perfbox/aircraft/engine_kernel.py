@@ -108,15 +108,14 @@ def rated_thrust_and_fuel_flow(rating: Any, pair: Any, altitude: FloatArray,
     h, M, ΔISA, N1) under ``"clip"``. None when a point lies outside the rating's table
     (the caller's numpy lookup then raises its error).
     """
-    n = altitude.size
+    points = np.empty((3, altitude.size))
+    points[0], points[1], points[2] = altitude, mach, isa_dev
     solve, table, engine = _compiled("_rated_points"), _arrays(rating), _arrays(pair)
 
     def part(a: int, b: int) -> tuple[Any, ...]:
-        points = np.empty((3, b - a))
-        points[0], points[1], points[2] = altitude[a:b], mach[a:b], isa_dev[a:b]
-        return solve(points, table, engine)
+        return solve(compiled.part_of(points, a, b), table, engine)
 
-    parts = compiled.run_split(part, n)
+    parts = compiled.run_split(part, altitude.size)
     if not all(found[0] for found in parts):
         return None
     return compiled.joined([found[1:] for found in parts])

@@ -133,10 +133,9 @@ def _run(
     wind: WindModel | None = None,
     checked: tuple[dict, dict, Any, IntArray] | None = None,
     descent: bool | None = None,
-    single: bool = False,
-) -> tuple[pd.DataFrame | pd.Series, dict[Any, pd.DataFrame], Sequence]:
-    """Fly the scenarios of ``frame``: their summary (a Series for the one scenario of
-    ``single``, as the row of the summary frame), histories by index label and run."""
+) -> tuple[dict[str, Any], dict[Any, pd.DataFrame], Sequence]:
+    """Fly the scenarios of ``frame``: their summary columns in order (an array per
+    column, a value per scenario), histories by index label and the run."""
     p, s, msg, codes = checked or input_errors(model, frame)
     _destination(p, msg, route, descent, model.aircraft is None)
     dvdt = p["accel_dvdt_kt_per_s"]
@@ -205,17 +204,11 @@ def _run(
         ordered.update(before.get(name, {}))
         ordered[name] = values
         ordered.update(after.get(name, {}))
-    if single:
-        summary: pd.DataFrame | pd.Series = pd.Series(
-            {name: values[0] for name, values in ordered.items()}, name=frame.index[0],
-            dtype=object)
-    else:
-        summary = pd.DataFrame(ordered, index=frame.index)
     frames = seq.history.frames() if histories else []
     if seq.descent is not None:
         frames = [configuration_columns(f) for f in frames]
     hist = dict(zip(frame.index, frames, strict=True)) if histories else {}
-    return summary, hist, seq
+    return ordered, hist, seq
 
 
 
@@ -417,10 +410,11 @@ def fly(
     _destination(checked[0], checked[2], route, _descent_flag(descent), model.aircraft is None)
     if checked[2][0]:
         raise EnvelopeError(checked[2][0])
-    summary, histories, run = _run(model, frame, steps, histories=True, route=route,
-                                   wind=wind_model, checked=checked, descent=descent,
-                                   single=True)
-    assert isinstance(summary, pd.Series)
+    columns, histories, run = _run(model, frame, steps, histories=True, route=route,
+                                   wind=wind_model, checked=checked, descent=descent)
+    # (the row a one-row summary frame would give, made without the frame)
+    summary = pd.Series({name: values[0] for name, values in columns.items()},
+                        name=frame.index[0], dtype=object)
     waypoints = (None if route is None else
                  _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
     return FlightResult(history=histories[0], summary=summary, profile=profile,
@@ -531,8 +525,9 @@ def fly_batch(
             raise EnvelopeError("give the strategy once: the keyword or the strategy column")
         scenarios = scenarios.assign(strategy=str(strategy))
     frame, wind_model = prepare_scenarios(scenarios, route, wind)
-    summary, hist, run = _run(model, frame, steps, histories=histories, route=route,
+    columns, hist, run = _run(model, frame, steps, histories=histories, route=route,
                               wind=wind_model, descent=_descent_flag(descent))
+    summary = pd.DataFrame(columns, index=frame.index)
     out: list[Any] = [summary]
     if histories:
         out.append(_long_histories(hist, frame.index))

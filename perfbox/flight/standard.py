@@ -45,11 +45,11 @@ def _climb_phase(seq: Sequence) -> None:
     seq.fly(lambda i: climb("climb_mach", True, p["mach"][i], p["cruise_alt_ft"][i] * FT, st),
             h_s0, f.running())
     run = f.running()
-    target = atm.mach_to_cas_array(p["mach"][run], f.h[run], seq.scenarios.isa_dev[run])
     if not seq.scenarios.twist_limited:
         # a climb that ended at the cruise Mach has no acceleration to fly: its one node is
         # the cruise's first, which the cruise trims and records (a twist actuator limit
         # carries the twist from node to node: there every scenario flies it)
+        target = atm.mach_to_cas_array(p["mach"][run], f.h[run], seq.scenarios.isa_dev[run])
         run = run[target > f.cas[run] + SPEED_TOLERANCE]
     seq.fly(lambda i: accel("accel_level", atm.mach_to_cas_array(
         p["mach"][i], f.h[i], seq.scenarios.isa_dev[i]), np.zeros(i.size), np.zeros(i.size),

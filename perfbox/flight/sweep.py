@@ -339,7 +339,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             break
     assert nodes is not None and trimmed is not None and bad is not None
     if layers:
-        nodes, trimmed = (_overlay(base, [(a, layer[j]) for a, *layer in layers])
+        nodes, trimmed = (_overlay(base, rows.size, [(a, layer[j]) for a, *layer in layers])
                           for j, base in enumerate((nodes, trimmed)))
     if commanded is not None:
         trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
@@ -383,20 +383,15 @@ def _put(whole: Any, part: Any, at: IntArray) -> Any:
     return out
 
 
-def _overlay(base: Any, layers: list[tuple[IntArray, Any]]) -> Any:
-    """``base`` (a pass's containers over every node) with each layer's nodes ``at`` (along
-    the last axis) replaced by its values, layer after layer, field by field."""
+def _overlay(base: Any, n: int, layers: list[tuple[IntArray, Any]]) -> Any:
+    """``base`` (a pass's containers over all ``n`` nodes) with each layer's nodes ``at``
+    (along the last axis) replaced by its values, layer after layer, field by field."""
     def put(o: FloatArray, *parts: FloatArray) -> FloatArray:
         out = np.array(o, dtype=np.result_type(o, *parts))
         for (at, _), part in zip(layers, parts, strict=True):
             out[..., at] = part
         return out
-    return per_node(put, _size(base), base, *(layer for _, layer in layers))
-
-
-def _size(container: NodeConditions | TrimmedNodes) -> int:
-    return int(container.scenario.size if isinstance(container, NodeConditions)
-               else container.converged.size)
+    return per_node(put, n, base, *(layer for _, layer in layers))
 
 
 def _trim_at(segment: Climb, model: NodeModel, scenarios: Scenarios, idx: IntArray,
