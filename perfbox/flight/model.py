@@ -21,6 +21,7 @@ from perfbox.flight.state import (
     TrimmedNodes,
     ground_speed,
 )
+from perfbox.trim import kernel
 from perfbox.trim import twist as strat
 from perfbox.trim.assembly import (
     SpeedLaw,
@@ -28,14 +29,16 @@ from perfbox.trim.assembly import (
     TrimKind,
     TrimSolution,
     assemble,
+    solution,
     solve_trim,
 )
-from perfbox.trim.balance import TrimInputs
+from perfbox.trim.balance import TOLERANCE, Problem, TrimInputs, Unknown
 
 if TYPE_CHECKING:
     from perfbox.aircraft.model import Aircraft
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 OBJECTIVE_KIND = {TrimKind.RATED: "climb", TrimKind.ACCEL_VS: "accel",
                   TrimKind.ACCEL_DVDT: "accel", TrimKind.LEVEL: "level",
@@ -174,15 +177,60 @@ class TrimModel:
             terms = self._twist_terms(c.mach, twist)
             sol = solve_trim(ac, inputs.with_twist(twist), x0=sol.unknowns, twist_terms=terms)
         sol, speedbrake, below = _idle_path(ac, c, law, inputs, sol, twist, use_twist)
-        return TrimmedNodes(
-            roc_p=sol.roc_p, dvdt=sol.dvdt, gamma=sol.gamma,
-            gs=ground_speed(c.tas, sol.gamma, nodes.wind), fuel_flow=sol.fuel_flow,
-            thrust=sol.thrust, twist_deg=twist, converged=sol.converged,
-            in_model=sol.in_tables, n1_limit=sol.n1_limit,
-            attitude=Attitude(alpha=sol.alpha, dstab=sol.dstab, n1_pct=sol.n1_pct,
-                              warm_start=sol.unknowns),
-            speedbrake_deg=speedbrake, below_idle=below,
-            inputs=Reuse(base, None if terms is None else twist, terms))
+        return _trimmed(nodes, sol, twist, speedbrake, below, Reuse(
+            base, None if terms is None else twist, terms))
+
+    def compiled_trims(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
+                       warm_start: FloatArray) -> CompiledTrims | None:
+        """The trims of ``nodes`` (at the twist ``twist_deg`` [deg], from the unknowns
+        ``warm_start`` (3, n), NaN where none) as the compiled trim solver reads them, for
+        passes that move only the nodes' masses; None where that solver does not solve
+        them (the numpy kernel, a model or law it does not cover).
+
+        Only a climb's law (at a rating, γ unknown) is offered: its fuel flow is the
+        rating's, so a new mass changes nothing of a node but the weight and the
+        inertia terms of its trim equations (:func:`perfbox.trim.kernel.point_inputs`).
+        The inputs are those an earlier pass assembled (``nodes.assembled``), or
+        assembled now.
+        """
+        if law.kind is not TrimKind.RATED:
+            return None
+        reuse = nodes.assembled
+        if not isinstance(reuse, Reuse) or reuse.inputs.size != nodes.size:
+            reuse = Reuse(assemble(self.aircraft, nodes.condition, law))
+        if reuse.inputs.fuel_flow is None or reuse.inputs.unknown is not Unknown.GAMMA:
+            return None
+        ref = self.reference_twist_deg
+        twist = np.asarray(twist_deg, dtype=float)
+        use_twist = self.has_winglet and bool(np.any(twist != ref))
+        terms = None
+        if use_twist:
+            terms = (reuse.twist_terms if reuse.same_twist(twist)
+                     else self._twist_terms(nodes.condition.mach, twist))
+        inputs = reuse.inputs.with_twist(twist if use_twist else None)
+        problem = Problem(self.aircraft, inputs, terms)
+        if not kernel.applies(problem):
+            return None
+        start = np.asarray(warm_start, dtype=float)
+        if not np.isfinite(start).all():  # (as solve_trim starts)
+            start = np.where(np.isfinite(start), start, problem.initial_guess())
+        return CompiledTrims(
+            prepared=kernel.prepare(problem, problem.max_step(), tol=TOLERANCE),
+            inputs=inputs, reuse=Reuse(reuse.inputs, None if terms is None else twist, terms),
+            twist_deg=twist, inertia=problem.inertia is not None,
+            start=np.ascontiguousarray(start))
+
+    def compiled_trimmed(self, trims: CompiledTrims, nodes: NodeConditions, x: FloatArray,
+                         residual: FloatArray, converged: BoolArray,
+                         iterations: npt.NDArray[np.int_], in_range: BoolArray
+                         ) -> TrimmedNodes:
+        """The trimmed nodes of unknowns ``x`` (3, n) that the compiled passes of
+        ``trims`` solved at the masses of ``nodes`` (as :meth:`trim_nodes` returns them)."""
+        mass = nodes.condition.mass
+        inputs = replace(trims.inputs, mass=mass)
+        sol = solution(self.aircraft, inputs, x, residual, converged, iterations, in_range)
+        return _trimmed(nodes, sol, trims.twist_deg, sol.speedbrake_deg, sol.below_idle,
+                        trims.reuse.with_mass(mass))
 
     def _twist_terms(self, mach: FloatArray, twist: FloatArray) -> Any:
         """The winglet correction's α-independent terms at these Mach numbers and twists
@@ -191,6 +239,36 @@ class TrimModel:
         if not hasattr(winglet, "twist_terms"):
             return None
         return winglet.twist_terms(mach, twist, policy="clip")
+
+
+@dataclass(frozen=True)
+class CompiledTrims:
+    """A pass's trims as the compiled trim solver reads them
+    (:meth:`TrimModel.compiled_trims`): ``prepared`` its arrays, ``inputs`` the trims'
+    inputs (with the twist), ``reuse`` what a later pass reuses of them, ``twist_deg`` the
+    twist [deg], ``inertia`` whether the inputs' inertia row is the mass times dV/dt,
+    ``start`` the unknowns (3, n) the first compiled pass starts from."""
+
+    prepared: kernel.Prepared
+    inputs: TrimInputs
+    reuse: Reuse
+    twist_deg: FloatArray
+    inertia: bool
+    start: FloatArray
+
+
+def _trimmed(nodes: NodeConditions, sol: TrimSolution, twist: FloatArray,
+             speedbrake: FloatArray | None, below: npt.NDArray[np.bool_] | None,
+             reuse: Reuse) -> TrimmedNodes:
+    """The trimmed nodes of a trim solution flown at the twist ``twist`` [deg]."""
+    return TrimmedNodes(
+        roc_p=sol.roc_p, dvdt=sol.dvdt, gamma=sol.gamma,
+        gs=ground_speed(nodes.condition.tas, sol.gamma, nodes.wind), fuel_flow=sol.fuel_flow,
+        thrust=sol.thrust, twist_deg=twist, converged=sol.converged,
+        in_model=sol.in_tables, n1_limit=sol.n1_limit,
+        attitude=Attitude(alpha=sol.alpha, dstab=sol.dstab, n1_pct=sol.n1_pct,
+                          warm_start=sol.unknowns),
+        speedbrake_deg=speedbrake, below_idle=below, inputs=reuse)
 
 
 def _idle_path(ac: Aircraft, c: TrimCondition, law: SpeedLaw, inputs: TrimInputs,

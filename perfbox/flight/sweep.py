@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight import actuator
+from perfbox.flight import actuator, compiled_climb
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -185,11 +185,18 @@ def _pass(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArra
     law = segment.law(rows) if law_at is None else law_at(rows, nodes)
     trimmed = model.trim_nodes(nodes, law, scenarios=scenarios, twist_deg=twist,
                                choose_twist=choose, warm_start=warm)
+    return (nodes, trimmed, *_rates_bad(segment, nodes, trimmed, rows, exempt))
+
+
+def _rates_bad(segment: Segment, nodes: NodeConditions, trimmed: TrimmedNodes, rows: IntArray,
+               exempt: BoolArray | None) -> tuple[FloatArray, BoolArray]:
+    """The rates (4, n) of trimmed nodes and which are bad: a failed trim, a rate that is
+    not finite, no track held, or the segment's end test (``exempt`` nodes excepted)."""
     rates = np.stack(segment.rates(trimmed, nodes, rows))
     bad = ~trimmed.converged | ~np.all(np.isfinite(rates), axis=0) | ~np.isfinite(trimmed.gs)
     stops = segment.stops(trimmed, rows)
     bad |= stops if exempt is None else stops & ~exempt
-    return nodes, trimmed, rates, bad
+    return rates, bad
 
 
 def _mass_only(segment: Segment, scenarios: Scenarios) -> bool:
@@ -255,7 +262,43 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     first_moved = rho = None
+    # a climb's passes may run compiled, row by row, once its twist is settled (from the
+    # start where no row has a strategy)
+    fast = compiled_climb.applies(segment, scenarios, limit is not None) and hasattr(
+        model, "compiled_trims")
+    count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
+        if fast and (passes > TWIST_PASS or not strategic[~done].any()):
+            fast = False  # (once: a row handed back is flown by the numpy passes)
+            if first_moved is None:
+                first_moved = np.zeros(m)
+            ran = _compiled_passes(segment, model, scenarios, idx, s, y, start, rows, cols,
+                                   done, nodes, trimmed, layers, twist, warm, exempt,
+                                   first_moved, rho, passes - 1, max_passes, euler,
+                                   predictable)
+            if ran is not None:
+                ran_warm = ran.trimmed.attitude.warm_start  # type: ignore[union-attr]
+                part_rates, part_bad = _rates_bad(
+                    segment, ran.nodes, ran.trimmed, rows[ran.at],
+                    None if exempt is None else exempt[ran.at])
+                if nodes is None:  # the sweep's first passes: every node
+                    nodes, trimmed, rates, bad = ran.nodes, ran.trimmed, part_rates, part_bad
+                    flown = twist = trimmed.twist_deg
+                    warm = np.array(ran_warm)
+                else:
+                    assert rates is not None and bad is not None and warm is not None
+                    layers.append((ran.at, ran.nodes, ran.trimmed))
+                    rates[:, ran.at] = part_rates
+                    bad[ran.at] = part_bad
+                    warm = _put(warm, ran_warm, ran.at)
+                first = _first_bad(bad, rows, cols, (m, k))
+                done[ran.rows[(ran.state == compiled_climb.CONVERGED)
+                              | (ran.state == compiled_climb.EXHAUSTED)]] = True
+                count = max(count, int(ran.passes.max()))
+                rho = ran.rho
+                if done.all():
+                    break
+        count = max(count, passes)
         sel = None if nodes is None else ~done[rows]
         whole = sel is None or sel.all()
         prior = None
@@ -273,6 +316,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             assert trimmed is not None
             flown = twist = trimmed.twist_deg
             warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
+            layers.clear()  # (older partial passes are behind this one)
         else:
             # a converged scenario is frozen: trim only the nodes of the others
             assert sel is not None and rates is not None and bad is not None
@@ -344,7 +388,60 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     if commanded is not None:
         trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
                           > actuator.HELD_TOLERANCE_DEG)
-    return y, nodes, trimmed, first, bad, passes
+    return y, nodes, trimmed, first, bad, count
+
+
+def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
+                     s: FloatArray, y: NodeStates, start: FloatArray, rows: IntArray,
+                     cols: IntArray, done: BoolArray, nodes: NodeConditions | None,
+                     trimmed: TrimmedNodes | None,
+                     layers: list[tuple[IntArray, NodeConditions, TrimmedNodes]],
+                     twist: FloatArray | None, warm: FloatArray | None,
+                     exempt: BoolArray | None, first_moved: FloatArray,
+                     rho: FloatArray | None, passes: int, max_passes: int, euler: bool,
+                     predictable: bool) -> compiled_climb.Passes | None:
+    """The passes of a climb's unconverged rows compiled (:mod:`perfbox.flight.compiled_climb`),
+    after ``passes`` numpy passes (0: from the start; the rows' nodes then at the start's
+    masses, from ``warm``, the given Newton starts, or the trims' own); None where they do
+    not apply (the rows then go on in numpy passes). ``first_moved`` and ``y`` are
+    updated in place; the result's ``rho`` is the contraction of every row."""
+    assert isinstance(segment, Climb)
+    at = np.flatnonzero(~done[rows])
+    mass, distance = y.mass[rows[at], cols[at]], y.x[rows[at], cols[at]]
+    if nodes is None or trimmed is None:
+        current = node_conditions(segment, scenarios, idx[rows], rows, s[rows, cols],
+                                  NodeStates(*(a[rows, cols] for a in (y.t, y.x, y.mass, y.h))))
+        start_x = np.full((3, at.size), np.nan) if warm is None else warm
+    else:
+        if layers:  # the rows' nodes were all trimmed in the last (partial) pass
+            last_at, last_nodes, last_trimmed = layers[-1]
+            picked: IntArray | None = np.searchsorted(last_at, at)
+        else:
+            last_nodes, last_trimmed, picked = nodes, trimmed, at
+        if picked is not None and picked.size == last_trimmed.twist_deg.size:
+            picked = None
+        inputs = last_trimmed.inputs
+        if inputs is not None and picked is not None:
+            inputs = inputs.take(picked)
+        current = last_nodes.with_mass(mass, distance, picked, inputs)
+        if warm is None:
+            return None
+        start_x = warm[:, at]
+    trims = model.compiled_trims(  # type: ignore[attr-defined]
+        current, segment.law(rows[at]),
+        twist_deg=(np.full(at.size, model.reference_twist_deg) if twist is None
+                   else twist[at]), warm_start=start_x)
+    if trims is None:
+        return None
+    rules = compiled_climb.Rules(
+        mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
+        predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
+        predictable=predictable, max_passes=max_passes, euler=euler)
+    rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
+    return compiled_climb.run(
+        segment, trims, current, rows, at, np.flatnonzero(~done), s, y, start, exempt,
+        first_moved, rho_all, passes, rules,
+        model.compiled_trimmed)  # type: ignore[attr-defined]
 
 
 def per_node(fn: Any, n: int, first: Any, *others: Any) -> Any:

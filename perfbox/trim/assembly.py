@@ -439,6 +439,28 @@ def solve_trim(
         if not np.isfinite(x0).all():
             x0 = np.where(np.isfinite(x0), x0, problem.initial_guess())
     x, residual, converged, iterations = _newton(problem, x0, method, fallback)
+    return solution(aircraft, inputs, x, residual, converged, iterations,
+                    problem.in_range.copy())
+
+
+def solution(aircraft: Aircraft, inputs: TrimInputs, x: FloatArray, residual: FloatArray,
+             converged: BoolArray, iterations: npt.NDArray[np.int_], in_tables: BoolArray
+             ) -> TrimSolution:
+    """The trim solution of solved unknowns ``x`` (3, n) of ``inputs``: the third unknown
+    in its place, the engine state (N1 and fuel flow at the rating, or of the thrust in
+    level flight and on a path).
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+    inputs : TrimInputs
+    x, residual : ndarray, shape (3, n)
+        The unknowns (α [rad], δ_stab [rad], the third) and the scaled residuals there.
+    converged : ndarray of bool
+    iterations : ndarray of int
+    in_tables : ndarray of bool
+        Inside the tables at ``x``.
+    """
     s = inputs
     alpha, dstab, third = x
     gamma, dvdt, thrust = s.gamma, s.dvdt, s.thrust
@@ -466,5 +488,5 @@ def solve_trim(
     return TrimSolution(inputs=s, alpha=alpha, dstab=dstab, gamma=gamma, dvdt=dvdt,
                         thrust=thrust, n1_pct=n1, fuel_flow=fuel, residual=residual,
                         converged=converged, iterations=iterations,
-                        in_tables=problem.in_range.copy(), n1_limit=n1_limit,
+                        in_tables=in_tables, n1_limit=n1_limit,
                         speedbrake_deg=speedbrake, below_idle=below_idle)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -266,6 +267,70 @@ def point_inputs(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
     return data, constants, tables
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """A problem as the compiled solver reads it (:func:`prepare`).
+
+    ``data`` (19, n) holds the per-point inputs (:func:`point_inputs`); ``g`` the winglet
+    terms (a (1, 3, 1) placeholder without them, ``twist`` False); ``config`` the
+    configuration's tables (a placeholder of the same types for a clean problem).
+    """
+
+    data: FloatArray
+    constants: FloatArray
+    tables: FloatArray
+    unknown: int
+    max_step: FloatArray
+    tol: float
+    max_iter: int
+    twist: bool
+    g: FloatArray
+    alpha_lo_deg: float
+    alpha_hi_deg: float
+    configured: bool
+    config: ConfigTables
+
+    def args(self, start: int, stop: int) -> tuple[Any, ...]:
+        """The arguments of the compiled solver after ``x0`` for the points
+        ``start:stop``."""
+        cut = compiled.part_of
+        return (cut(self.data, start, stop), self.unknown, self.max_step, self.tol,
+                self.max_iter, self.constants, self.tables, self.twist,
+                cut(self.g, start, stop) if self.twist else self.g, self.alpha_lo_deg,
+                self.alpha_hi_deg, self.configured, self.config)
+
+
+def prepare(problem: Problem, max_step: FloatArray, *, tol: float, max_iter: int = 40
+            ) -> Prepared:
+    """The arrays and settings the compiled solver reads a problem from (where
+    :func:`applies`); ``max_step``, ``tol`` and ``max_iter`` as :func:`newton`."""
+    s = problem.s
+    aero = problem.ac.aero
+    data, constants, tables = point_inputs(problem)
+    n = s.size
+    terms = problem.twist_terms
+    if terms is None:
+        g, alpha_range, twist = np.zeros((1, 3, 1)), (0.0, 0.0), False
+    else:
+        assert isinstance(aero.winglet, WingletFit)
+        g = np.array(terms.g, dtype=float, order="C")
+        if terms.nan is not None:  # NaN terms give NaN increments, as delta_at's mask
+            g[:, :, np.broadcast_to(terms.nan, (n,))] = np.nan
+        alpha_range, twist = aero.winglet.alpha_range_deg, True
+    config = _BLANK_CONFIG
+    if s.config is not None:
+        assert isinstance(problem.configs, ConfigurationSet)
+        found = _config_tables(problem.configs)
+        assert found is not None
+        config = found
+    return Prepared(data=data, constants=constants, tables=tables,
+                    unknown=_UNKNOWN_CODE[s.unknown],
+                    max_step=np.ascontiguousarray(max_step, dtype=float), tol=float(tol),
+                    max_iter=int(max_iter), twist=twist, g=g,
+                    alpha_lo_deg=float(alpha_range[0]), alpha_hi_deg=float(alpha_range[1]),
+                    configured=s.config is not None, config=config)
+
+
 def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float,
            max_iter: int = 40) -> BatchSolution:
     """Solve a problem with the compiled kernel (where :func:`applies`).
@@ -288,37 +353,14 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
     BatchSolution
         As :func:`perfbox.trim.solver.newton_batch` returns it.
     """
-    s = problem.s
-    aero = problem.ac.aero
-    data, constants, tables = point_inputs(problem)
-    n = s.size
-    terms = problem.twist_terms
-    if terms is None:
-        g, alpha_range, twist = np.zeros((1, 3, 1)), (0.0, 0.0), False
-    else:
-        assert isinstance(aero.winglet, WingletFit)
-        g = np.array(terms.g, dtype=float, order="C")
-        if terms.nan is not None:  # NaN terms give NaN increments, as delta_at's mask
-            g[:, :, np.broadcast_to(terms.nan, (n,))] = np.nan
-        alpha_range, twist = aero.winglet.alpha_range_deg, True
-    config = _BLANK_CONFIG
-    if s.config is not None:
-        assert isinstance(problem.configs, ConfigurationSet)
-        found = _config_tables(problem.configs)
-        assert found is not None
-        config = found
+    prepared = prepare(problem, max_step, tol=tol, max_iter=max_iter)
     solve = _compiled()
     x0 = np.ascontiguousarray(x0, dtype=float)
-    max_step = np.ascontiguousarray(max_step, dtype=float)
 
     def part(a: int, b: int) -> tuple[Any, ...]:
-        cut = compiled.part_of
-        return solve(cut(x0, a, b), cut(data, a, b), _UNKNOWN_CODE[s.unknown], max_step,
-                     float(tol), int(max_iter), constants, tables, twist,
-                     cut(g, a, b) if twist else g, float(alpha_range[0]),
-                     float(alpha_range[1]), s.config is not None, config)
+        return solve(compiled.part_of(x0, a, b), *prepared.args(a, b))
 
-    x, residual, converged, iterations, in_range = compiled.run_joined(part, n)
+    x, residual, converged, iterations, in_range = compiled.run_joined(part, problem.s.size)
     problem.in_range[:] = in_range
     return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
 

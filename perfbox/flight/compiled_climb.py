@@ -1,0 +1,352 @@
+"""A climb's later Picard passes compiled, scenario by scenario (the optional ``fast`` extra).
+
+Once a climb's sweep (:func:`perfbox.flight.sweep._picard`) has trimmed its nodes and
+its twist is settled, a later pass moves nothing of a node but its mass: the altitude,
+speeds, wind and rating's thrust and fuel flow stay, so the trim equations change only in
+their weight and inertia terms. Each such pass is then the trim of every node (the
+compiled Newton iteration of :mod:`perfbox.trim.kernel`, from the previous pass's
+unknowns), the rates dt/dh, dx/dh, dm/dh, the segment's quadrature and the convergence
+test. This module runs those passes for each unconverged scenario in one compiled call,
+until the scenario has converged, with the sweep's own rules:
+
+- a node is bad where its trim failed, a rate is not finite, no track can be held, or
+  its rate of climb is below the residual rate (a node placed on a located ceiling
+  excepted); past the first bad node nothing is integrated;
+- the trapezoidal rule with each step's time for a rate of climb linear in altitude, or
+  Euler, in the operations' order of :func:`perfbox.flight.sweep._integrate`;
+- converged when no node's mass moved by more than the tolerance, or (the wind not
+  depending on the course) its last change and the contraction measured by the first two
+  passes predict the next one within it.
+
+A scenario whose trim does not converge at some node in a pass is handed back before that
+pass: the sweep's numpy pass flies it again, with the scipy fallback of the trims. The
+numpy passes stay the reference, and are what runs without numba or with
+``set_kernel("numpy")``; the two agree to the trims' tolerance (the compiled sine,
+cosine and logarithm may differ from numpy's in the last bit).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from perfbox import atmosphere as atm
+from perfbox.flight.model import CompiledTrims
+from perfbox.flight.segments import Climb, NodeStates
+from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
+from perfbox.tables import compiled
+from perfbox.trim import kernel
+from perfbox.trim.kernel import INERTIA, MASS, WEIGHT
+from perfbox.units import G0
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+RUNNING, CONVERGED, HANDED_BACK, EXHAUSTED = 0, 1, 2, 3
+"""A scenario's state after the compiled passes: converged, handed back to the numpy pass
+(a trim that did not converge), or out of passes."""
+
+
+@dataclass(frozen=True)
+class Rules:
+    """The sweep's convergence rules (:mod:`perfbox.flight.sweep`), as its module holds them
+    when the passes run."""
+
+    mass_tolerance_kg: float
+    altitude_tolerance_m: float
+    predicted_stop: float
+    max_contraction: float
+    predictable: bool
+    max_passes: int
+    euler: bool
+
+
+@dataclass(frozen=True)
+class Passes:
+    """What the compiled passes did to the scenarios ``rows`` (segment rows) whose nodes are
+    the flat positions ``at``: their last pass's ``nodes`` and ``trimmed`` (at ``at``), the
+    state of each scenario (:data:`CONVERGED` ...), its number of passes, and the
+    contraction ``rho`` of every row of the sweep."""
+
+    rows: IntArray
+    at: IntArray
+    nodes: NodeConditions
+    trimmed: TrimmedNodes
+    state: IntArray
+    passes: IntArray
+    rho: FloatArray
+
+
+def applies(segment: object, scenarios: Scenarios, limited: bool) -> bool:
+    """Whether a sweep's later passes may run compiled: a climb (of this module's rates and
+    end test) in a wind that does not depend on the course, without a twist actuator limit,
+    with the compiled kernels in use."""
+    return (type(segment) is Climb and not limited and compiled.kernel_name() == "numba"
+            and (scenarios.wind_model is None or not scenarios.wind_model.needs_course))
+
+
+def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntArray,
+        at: IntArray, scenario_rows: IntArray, s: FloatArray, y: NodeStates,
+        start: FloatArray, exempt: BoolArray | None, first_moved: FloatArray,
+        rho: FloatArray, passes: int, rules: Rules,
+        trimmed_at: Callable[..., TrimmedNodes]) -> Passes | None:
+    """Run the passes of the scenarios ``scenario_rows`` of a climb's sweep to convergence.
+
+    Parameters
+    ----------
+    segment : Climb
+    trims : CompiledTrims
+        The nodes' trims as the compiled solver reads them (the node model's
+        ``compiled_trims`` of ``nodes``), and the unknowns the first pass starts from.
+    nodes : NodeConditions
+        The conditions of the scenarios' nodes, the flat positions ``at`` of the sweep
+        (every valid node of each scenario, in order).
+    rows : ndarray of int
+        The segment row of every flat node of the sweep.
+    at : ndarray of int
+        The flat positions of the scenarios' nodes.
+    scenario_rows : ndarray of int
+        The segment rows run, increasing.
+    s : ndarray, shape (m, K)
+        The segment's altitudes [m].
+    y : NodeStates
+        The states at the nodes (m, K), updated in place for the rows run.
+    start : ndarray, shape (4, m)
+        The state at each row's first node.
+    exempt : ndarray of bool, optional
+        The flat nodes placed on a located event.
+    first_moved, rho : ndarray, shape (m,)
+        Each row's largest change of its first pass and the contraction of its first two
+        (NaN before its second pass), updated in place.
+    passes : int
+        The passes run so far (0: none; the compiled passes are then the sweep's first).
+    rules : Rules
+    trimmed_at : callable
+        The node model's ``compiled_trimmed``.
+
+    Returns
+    -------
+    Passes or None
+        None when no scenario got through a pass. Its trimmed nodes' ``attitude.warm_start``
+        holds the unknowns the next pass starts from (where a row was handed back before
+        its first compiled pass, those it was given).
+    """
+    m = s.shape[0]
+    counts = np.bincount(rows[at], minlength=m)[scenario_rows]
+    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    c = nodes.condition
+    n = at.size
+    ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
+    tail = np.ascontiguousarray(np.broadcast_to(nodes.wind.tail, (n,)), dtype=float)
+    cross = np.ascontiguousarray(np.broadcast_to(nodes.wind.cross, (n,)), dtype=float)
+    fuel = np.ascontiguousarray(np.broadcast_to(trims.inputs.fuel_flow, (n,)), dtype=float)
+    dvdt = np.ascontiguousarray(np.broadcast_to(trims.inputs.dvdt, (n,)), dtype=float)
+    ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])
+    p = trims.prepared
+    x0 = trims.start.copy()
+    out_x, out_r = x0.copy(), np.zeros((3, n))
+    out_conv = np.zeros(n, dtype=bool)
+    out_iter = np.zeros(n, dtype=np.int64)
+    out_inside = np.zeros(n, dtype=bool)
+    mass_at = np.ascontiguousarray(y.mass[rows[at], _cols(offsets)])
+    dist_at = np.ascontiguousarray(y.x[rows[at], _cols(offsets)])
+    state = np.zeros(scenario_rows.size, dtype=np.int64)
+    done_passes = np.full(scenario_rows.size, passes, dtype=np.int64)
+    sweep = _compiled()
+    arrays = (y.t, y.x, y.mass, y.h)
+    for a in arrays:
+        assert a.flags.c_contiguous and a.flags.writeable
+
+    def part(first_row: int, stop_row: int) -> None:
+        sweep(first_row, stop_row, scenario_rows, offsets, s, *arrays, start, x0, p.data, dvdt,
+              trims.inertia, p.unknown, p.max_step, p.tol, p.max_iter, p.constants, p.tables,
+              p.twist, p.g, p.alpha_lo_deg, p.alpha_hi_deg, p.configured, p.config,
+              np.ascontiguousarray(c.tas, dtype=float), ratio, tail, cross, fuel,
+              float(segment.residual_roc), ex, first_moved, rho, passes,
+              rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
+              rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
+              out_x, out_r, out_conv, out_iter, out_inside, mass_at, dist_at, state,
+              done_passes)
+
+    # the threads' parts of the nodes, each cut at the start of a row
+    compiled.run_split(lambda i, j: part(int(offsets.searchsorted(i)),
+                                         int(offsets.searchsorted(j))), n)
+    moved = done_passes > passes
+    if not moved.any():
+        return None
+    final = nodes.with_mass(mass_at, dist_at, None, None)
+    trimmed = trimmed_at(trims, final, out_x, out_r, out_conv, out_iter, out_inside)
+    return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=state,
+                  passes=done_passes, rho=rho)
+
+
+def _cols(offsets: IntArray) -> IntArray:
+    """The column of each flat node of rows whose nodes start at ``offsets``."""
+    counts = np.diff(offsets)
+    return np.arange(int(offsets[-1])) - np.repeat(offsets[:-1], counts)
+
+
+_per_row = compiled.PerPoint()
+_driver: Callable[..., Any] | None = None
+
+
+def _compiled() -> Callable[..., Any]:
+    """The compiled :func:`_climb_rows`, compiled (or loaded from numba's cache) once, with
+    the trim kernel's compiled Newton iteration."""
+    global _driver
+    if _driver is None:
+        newton = kernel._compiled()
+        compiled.jit_functions(globals(), _per_row.names, (), imported={
+            "_newton_points": newton})
+        _driver = globals()["_climb_rows"]
+    return _driver
+
+
+def _newton_points(*args: Any) -> Any:  # bound to the trim kernel's on compiling
+    raise NotImplementedError
+
+
+@_per_row
+def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArray,
+                s: FloatArray, yt: FloatArray, yx: FloatArray, ym: FloatArray, yh: FloatArray,
+                start: FloatArray, warm: FloatArray, data: FloatArray, dvdt: FloatArray,
+                inertia: bool, unknown: int, max_step: FloatArray, tol: float, max_iter: int,
+                constants: FloatArray, tables: FloatArray, twist: bool, g: FloatArray,
+                alpha_lo_deg: float, alpha_hi_deg: float, configured: bool, config: Any,
+                tas: FloatArray, ratio: FloatArray, tail: FloatArray, cross: FloatArray,
+                fuel: FloatArray, residual_roc: float, exempt: BoolArray,
+                first_moved: FloatArray, rho: FloatArray, passes0: int, max_passes: int,
+                mass_tol: float, alt_tol: float, predicted_stop: float,
+                max_contraction: float, predictable: bool, euler: bool,
+                out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
+                out_iter: npt.NDArray[np.int64], out_inside: BoolArray, mass_at: FloatArray,
+                dist_at: FloatArray, state: npt.NDArray[np.int64],
+                done_passes: npt.NDArray[np.int64]) -> None:
+    """The passes of the rows ``order[first_row:stop_row]`` (see :func:`run`); the nodes of
+    ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]`` (its columns from 0)."""
+    k = s.shape[1]
+    f = np.zeros((4, k))
+    new = np.empty((4, k))
+    good = np.zeros(k, dtype=np.bool_)
+    for i in range(first_row, stop_row):
+        r = order[i]
+        a, b = offsets[i], offsets[i + 1]
+        nn = b - a
+        p = passes0
+        while True:
+            if p >= max_passes:
+                state[i] = 3
+                break
+            d = data[:, a:b].copy()
+            for j in range(nn):
+                mass = ym[r, j]
+                d[WEIGHT, j] = mass * G0
+                d[MASS, j] = mass
+                if inertia:
+                    d[INERTIA, j] = mass * dvdt[a + j]
+            gg = g[:, :, a:b].copy() if twist else g
+            xs, rs, cv, it, ins = _newton_points(
+                warm[:, a:b].copy(), d, unknown, max_step, tol, max_iter, constants, tables,
+                twist, gg, alpha_lo_deg, alpha_hi_deg, configured, config)
+            if not cv.all():
+                state[i] = 2  # the numpy pass, with its fallback, flies this one
+                break
+            p += 1
+            # the rates at the nodes and the first that ends the climb
+            first = k
+            f[:, :] = 0.0
+            for j in range(nn):
+                q = a + j
+                roc = tas[q] * math.sin(xs[2, j]) * ratio[q]
+                along = tas[q] * math.cos(xs[2, j])
+                square = along**2 - cross[q]**2
+                gs = (math.sqrt(square) if square > 0.0 else math.nan) + tail[q]
+                per = 1.0 / roc
+                f1, f2 = gs * per, -fuel[q] * per
+                usable = np.isfinite(per) and np.isfinite(f1) and np.isfinite(f2)
+                stop = not (roc >= residual_roc) and not exempt[q]
+                if (not usable or not np.isfinite(gs) or stop) and first == k:
+                    first = j
+                good[j] = usable
+                if usable:
+                    f[0, j], f[1, j], f[2, j], f[3, j] = per, f1, f2, 1.0
+            for j in range(first + 1, k):
+                f[0, j] = f[1, j] = f[2, j] = f[3, j] = 0.0
+            _integrate_row(s, r, f, start, euler, new)
+            moved = 0.0
+            for j in range(min(nn, first + 1)):
+                if good[j]:
+                    v = abs(new[2, j] - ym[r, j]) / mass_tol + abs(new[3, j] - yh[r, j]) / alt_tol
+                    if v > moved:
+                        moved = v
+            if p == 1:
+                first_moved[r] = moved
+            elif p == 2:
+                rho[r] = moved / first_moved[r] if first_moved[r] > 0.0 else math.inf
+            converged = moved <= 1.0
+            if predictable and p >= 2:
+                c = rho[r]
+                converged = converged or (moved <= predicted_stop and c <= max_contraction
+                                          and moved * c / (1.0 - c) <= 1.0)
+            for j in range(nn):
+                q = a + j
+                mass_at[q] = ym[r, j]
+                dist_at[q] = yx[r, j]
+                out_conv[q] = cv[j]
+                out_iter[q] = it[j]
+                out_inside[q] = ins[j]
+                for u in range(3):
+                    out_x[u, q] = xs[u, j]
+                    out_r[u, q] = rs[u, j]
+                    warm[u, q] = xs[u, j]
+            for j in range(k):
+                yt[r, j], yx[r, j], ym[r, j], yh[r, j] = new[0, j], new[1, j], new[2, j], new[3, j]
+            done_passes[i] = p
+            if converged:
+                state[i] = 1
+                break
+
+
+@_per_row
+def _integrate_row(s: FloatArray, r: int, f: FloatArray, start: FloatArray, euler: bool,
+                   new: FloatArray) -> None:
+    """The states ``new`` (4, K) of row ``r`` from its rates per metre ``f`` (4, K): as
+    :func:`perfbox.flight.sweep._integrate` of a climb, in its order of operations."""
+    k = s.shape[1]
+    c0 = c1 = c2 = c3 = 0.0
+    for u in range(4):
+        new[u, 0] = start[u, r]
+    for j in range(1, k):
+        ds = s[r, j] - s[r, j - 1]
+        if euler:
+            i0, i1, i2, i3 = ds * f[0, j - 1], ds * f[1, j - 1], ds * f[2, j - 1], ds * f[3, j - 1]
+        else:
+            i0 = 0.5 * ds * (f[0, j - 1] + f[0, j])
+            i1 = 0.5 * ds * (f[1, j - 1] + f[1, j])
+            i2 = 0.5 * ds * (f[2, j - 1] + f[2, j])
+            i3 = 0.5 * ds * (f[3, j - 1] + f[3, j])
+            r0, r1 = 1.0 / f[0, j - 1], 1.0 / f[0, j]
+            ratio = r1 / r0
+            if abs(ratio - 1.0) > 1e-9:
+                dt = ds * np.log(ratio) / (r1 - r0)
+            else:
+                dt = 2.0 * ds / (r0 + r1)
+            t1 = dt * (0.5 * (f[1, j - 1] * r0 + f[1, j] * r1))
+            t2 = dt * (0.5 * (f[2, j - 1] * r0 + f[2, j] * r1))
+            if (np.isfinite(dt) and np.isfinite(t1) and np.isfinite(t2) and np.isfinite(ds)
+                    and r0 * r1 > 0.0):
+                i0, i1, i2, i3 = dt, t1, t2, ds
+        c0 += i0
+        c1 += i1
+        c2 += i2
+        c3 += i3
+        new[0, j] = c0 + start[0, r]
+        new[1, j] = c1 + start[1, r]
+        new[2, j] = c2 + start[2, r]
+        new[3, j] = c3 + start[3, r]
