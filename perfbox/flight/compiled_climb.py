@@ -1,17 +1,19 @@
-"""A climb's later Picard passes compiled, scenario by scenario (the optional ``fast`` extra).
+"""A climb's Picard passes compiled, scenario by scenario (the optional ``fast`` extra).
 
-Once a climb's sweep (:func:`perfbox.flight.sweep._picard`) has trimmed its nodes and
-its twist is settled, a later pass moves nothing of a node but its mass: the altitude,
-speeds, wind and rating's thrust and fuel flow stay, so the trim equations change only in
-their weight and inertia terms. Each such pass is then the trim of every node (the
+A pass of a climb's sweep (:func:`perfbox.flight.sweep._picard`), or of an idle descent's,
+moves nothing of a node but its mass: the altitude, speeds, wind and rating's thrust and
+fuel flow stay, so the trim equations change only in their weight and inertia terms.
+Once the nodes' trim inputs are assembled (and, with a strategy, the twist chosen), each
+pass is the trim of every node (the
 compiled Newton iteration of :mod:`perfbox.trim.kernel`, from the previous pass's
 unknowns), the rates dt/dh, dx/dh, dm/dh, the segment's quadrature and the convergence
 test. This module runs those passes for each unconverged scenario in one compiled call,
 until the scenario has converged, with the sweep's own rules:
 
 - a node is bad where its trim failed, a rate is not finite, no track can be held, or
-  its rate of climb is below the residual rate (a node placed on a located ceiling
-  excepted); past the first bad node nothing is integrated;
+  the segment's end test holds (a climb's rate below the residual rate, a node placed on
+  a located ceiling excepted; an idle descent that does not descend); past the first bad
+  node nothing is integrated;
 - the trapezoidal rule with each step's time for a rate of climb linear in altitude, or
   Euler, in the operations' order of :func:`perfbox.flight.sweep._integrate`;
 - converged when no node's mass moved by more than the tolerance, or (the wind not
@@ -83,11 +85,21 @@ class Passes:
     rho: FloatArray
 
 
+END_TESTS = {"residual rate": 0, "not descending": 1}
+"""The end tests of :attr:`perfbox.flight.segments.Climb.compiled_end`, by their code in the
+compiled passes: the rate of climb below the residual rate (a climb), the rate of change of
+altitude not negative (an idle descent)."""
+
+
 def applies(segment: object, scenarios: Scenarios, limited: bool) -> bool:
-    """Whether a sweep's later passes may run compiled: a climb (of this module's rates and
-    end test) in a wind that does not depend on the course, without a twist actuator limit,
-    with the compiled kernels in use."""
-    return (type(segment) is Climb and not limited and compiled.kernel_name() == "numba"
+    """Whether a sweep's passes may run compiled: a climb or an idle descent (a
+    :class:`~perfbox.flight.segments.Climb` with its rates and a compiled end test) in a
+    wind that does not depend on the course, without a twist actuator limit, with the
+    compiled kernels in use."""
+    kind = type(segment)
+    return (isinstance(segment, Climb) and kind.rates is Climb.rates
+            and kind.compiled_end in END_TESTS and not limited
+            and compiled.kernel_name() == "numba"
             and (scenarios.wind_model is None or not scenarios.wind_model.needs_course))
 
 
@@ -168,7 +180,8 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
               trims.inertia, p.unknown, p.max_step, p.tol, p.max_iter, p.constants, p.tables,
               p.twist, p.g, p.alpha_lo_deg, p.alpha_hi_deg, p.configured, p.config,
               np.ascontiguousarray(c.tas, dtype=float), ratio, tail, cross, fuel,
-              float(segment.residual_roc), ex, first_moved, rho, passes,
+              float(segment.residual_roc), END_TESTS[str(segment.compiled_end)], ex,
+              first_moved, rho, passes,
               rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
               rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
               out_x, out_r, out_conv, out_iter, out_inside, mass_at, dist_at, state,
@@ -220,7 +233,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 constants: FloatArray, tables: FloatArray, twist: bool, g: FloatArray,
                 alpha_lo_deg: float, alpha_hi_deg: float, configured: bool, config: Any,
                 tas: FloatArray, ratio: FloatArray, tail: FloatArray, cross: FloatArray,
-                fuel: FloatArray, residual_roc: float, exempt: BoolArray,
+                fuel: FloatArray, residual_roc: float, end_test: int, exempt: BoolArray,
                 first_moved: FloatArray, rho: FloatArray, passes0: int, max_passes: int,
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
@@ -270,7 +283,10 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 per = 1.0 / roc
                 f1, f2 = gs * per, -fuel[q] * per
                 usable = np.isfinite(per) and np.isfinite(f1) and np.isfinite(f2)
-                stop = not (roc >= residual_roc) and not exempt[q]
+                if end_test == 0:
+                    stop = not (roc >= residual_roc) and not exempt[q]
+                else:
+                    stop = not (roc < 0.0) and not exempt[q]
                 if (not usable or not np.isfinite(gs) or stop) and first == k:
                     first = j
                 good[j] = usable

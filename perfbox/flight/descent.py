@@ -60,6 +60,7 @@ class IdleDescent(Climb):
     rating: str = IDLE
     ceiling: ClassVar[bool] = False
     stop_reason: ClassVar[str] = "idle thrust does not descend (rate of descent not positive)"
+    compiled_end: ClassVar[str | None] = "not descending"
 
     def law(self, rows: IntArray) -> SpeedLaw:
         return SpeedLaw(TrimKind.RATED, on_mach=self.on_mach, rating=self.rating)
@@ -97,6 +98,7 @@ class PathDescent(Climb):
     gear_down: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     speedbrake_max_deg: float = np.inf
     ceiling: ClassVar[bool] = False
+    compiled_end: ClassVar[str | None] = None  # (a path's thrust is solved)
     stop_reason: ClassVar[str] = ("the path needs more drag than full speedbrakes give at idle "
                                   "(deflection beyond the table's maximum)")
 
@@ -136,6 +138,7 @@ class GeometricPath(Climb):
     slope: FloatArray = field(default_factory=lambda: np.zeros(0))
     speedbrake_max_deg: float = np.inf
     ceiling: ClassVar[bool] = False
+    compiled_end: ClassVar[str | None] = None  # (a path's thrust is solved)
     stop_reason: ClassVar[str] = ("the geometric path needs more drag than full speedbrakes "
                                   "give at idle (deflection beyond the table's maximum)")
 

@@ -21,6 +21,7 @@ every node); :mod:`perfbox.flight.sweep` integrates it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -96,6 +97,11 @@ class Climb:
     step: float  # largest altitude step [m]
     residual_roc: float  # [m/s]
     breaks: tuple[float, ...] = ()  # the node model's altitude nodes [m]
+    compiled_end: ClassVar[str | None] = "residual rate"
+    """The end test the compiled passes (:mod:`perfbox.flight.compiled_climb`) apply in
+    place of :meth:`stops`: ``"residual rate"`` (the rate of climb below the residual
+    rate), ``"not descending"`` (the rate not negative); None: none, a kind whose passes
+    stay numpy passes."""
 
     def grid(self, h0: FloatArray, x0: FloatArray) -> FloatArray:
         end = np.maximum(self.end, h0)
