@@ -19,6 +19,7 @@ import pytest
 
 import perfbox
 from perfbox.flight import compiled_climb, sweep
+from perfbox.flight.route import builtin_route
 from perfbox.flight.segments import Climb
 from perfbox.flight.state import Scenarios
 from perfbox.tables import compiled
@@ -90,6 +91,31 @@ def test_compiled_passes_equal_the_numpy_passes(ac: Any, monkeypatch: pytest.Mon
     assert ref[3] == 0 and fast[3] >= 3  # (each of the three climbs ran compiled passes)
     assert set(fast[0]["status"]) == {"ok", "ceiling"}
     _agree(ref, fast)
+
+
+def test_whole_flights_idle_descents_equal_the_numpy_passes(
+        ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Gate to gate on a route: the idle descents' sweeps of the TOD iteration run compiled.
+    route = builtin_route("cyul_kdca_arrival")
+    kinds: list[str] = []
+    run = compiled_climb.run
+
+    def kind_run(segment: Any, *args: Any, **kwargs: Any) -> Any:
+        out = run(segment, *args, **kwargs)
+        if out is not None:
+            kinds.append(type(segment).__name__)
+        return out
+
+    monkeypatch.setattr(compiled_climb, "run", kind_run)
+    scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:3]
+    compiled.set_kernel("numba")
+    fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+    assert "IdleDescent" in kinds
+    with monkeypatch.context() as m:
+        m.setattr(compiled_climb, "applies", lambda *args: False)
+        ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+    for a, b in zip(fast, ref, strict=True):
+        pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=1e-12)
 
 
 def test_a_scenario_handed_back_is_flown_by_the_numpy_passes(
