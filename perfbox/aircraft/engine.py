@@ -220,6 +220,15 @@ class EngineModel:
         thrust, fuel = self.thrust_and_fuel_flow(altitude, mach, isa_dev, n1, policy="clip")
         return n1, np.asarray(thrust, dtype=float), np.asarray(fuel, dtype=float)
 
+    def compiled_rating(self, rating: Rating | str) -> tuple[Any, Any] | None:
+        """The tables of :meth:`rated_thrust_and_fuel_flow` as its compiled lookup
+        (:func:`perfbox.aircraft.engine_kernel._rated_points`) reads them: the rating's
+        group and the thrust and fuel-flow pair; None where it has no compiled lookup."""
+        if self._pair is None:
+            return None
+        group = self._single[_RATING_TABLE[_rating(rating)]]
+        return engine_kernel._arrays(group), engine_kernel._arrays(self._pair)
+
     def level_state(self, altitude: Any, mach: Any, isa_dev: Any, thrust: Any, *,
                     idle: bool = False
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,

@@ -78,6 +78,7 @@ class Decel(Accel):
     rating: str = IDLE
     ceiling: ClassVar[bool] = False
     stop_reason: ClassVar[str] = "idle thrust does not decelerate (dV/dt not negative)"
+    compiled_end: ClassVar[str | None] = "loses speed"
 
     def law(self, rows: IntArray) -> SpeedLaw:
         return SpeedLaw(TrimKind.ACCEL_VS, vs=self.vs[rows], rating=self.rating)
@@ -166,6 +167,7 @@ class ApproachDecel(Decel):
     configs: Any = None  # the aircraft's ConfigurationSet
     stop_reason: ClassVar[str] = ("idle thrust does not decelerate in the approach "
                                   "configuration (dV/dt not negative)")
+    compiled_end: ClassVar[str | None] = None  # (configured: numpy passes)
 
     def grid(self, cas0: FloatArray, x0: FloatArray) -> FloatArray:
         end = np.maximum(self.target, cas0)

@@ -220,6 +220,63 @@ class TrimModel:
             twist_deg=twist, inertia=problem.inertia is not None,
             start=np.ascontiguousarray(start))
 
+    def compiled_accel(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
+                       warm_start: FloatArray) -> AccelTrims | None:
+        """What the compiled passes of an acceleration at a vertical speed
+        (:mod:`perfbox.flight.compiled_accel`) read to trim ``nodes`` at the twist
+        ``twist_deg`` [deg] from the unknowns ``warm_start`` (3, n; NaN where none); None
+        where they do not cover them (the numpy kernel, a configuration, an engine or
+        winglet model without compiled lookups)."""
+        ac = self.aircraft
+        rating = getattr(ac.engine, "compiled_rating", None)
+        if (law.kind is not TrimKind.ACCEL_VS or law.n1_pct is not None or rating is None
+                or nodes.condition.config is not None):
+            return None
+        found = rating(law.rating)
+        twist = np.asarray(twist_deg, dtype=float)
+        use_twist = self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
+        winglet = ac.aero.winglet
+        if found is None or (use_twist and not hasattr(winglet, "compiled_terms")):
+            return None
+        reuse = nodes.assembled
+        base = (reuse.inputs if isinstance(reuse, Reuse) and reuse.inputs.size == nodes.size
+                else assemble(ac, nodes.condition, law))
+        terms = self._twist_terms(nodes.condition.mach, twist) if use_twist else None
+        problem = Problem(ac, base.with_twist(twist if use_twist else None), terms)
+        if base.config is not None or not kernel.applies(problem):
+            return None
+        start = np.asarray(warm_start, dtype=float)
+        if not np.isfinite(start).all():  # (as solve_trim starts)
+            start = np.where(np.isfinite(start), start, problem.initial_guess())
+        offset = np.zeros(nodes.size)
+        terms_of: tuple[FloatArray, int, int, float, float] = (np.zeros((1, 1)), 1, 0, 0.0,
+                                                                1.0)
+        if use_twist:
+            lo, hi = winglet.twist_range_deg
+            offset = np.clip(twist, lo, hi) - winglet.twist_ref_deg  # (the "clip" policy)
+            terms_of = winglet.compiled_terms()
+        af = ac.airframe
+        return AccelTrims(prepared=kernel.prepare(problem, problem.max_step(), tol=TOLERANCE),
+                          rating=found[0], pair=found[1], s_ref_m2=float(af.s_ref_m2),
+                          mac_m=float(af.mac_m), engines=int(ac.engine_spec.count),
+                          twist=use_twist, winglet=terms_of, offset_deg=offset,
+                          twist_deg=twist, start=np.ascontiguousarray(start))
+
+    def accel_trimmed(self, nodes: NodeConditions, law: SpeedLaw, twist_deg: FloatArray,
+                      x: FloatArray, residual: FloatArray, converged: BoolArray,
+                      iterations: npt.NDArray[np.int_], in_range: BoolArray) -> TrimmedNodes:
+        """The trimmed nodes of unknowns ``x`` (3, n) that the compiled passes of an
+        acceleration solved at ``nodes`` (as :meth:`trim_nodes` returns them)."""
+        ac = self.aircraft
+        twist = np.asarray(twist_deg, dtype=float)
+        use_twist = self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
+        base = assemble(ac, nodes.condition, law)
+        terms = self._twist_terms(nodes.condition.mach, twist) if use_twist else None
+        sol = solution(ac, base.with_twist(twist if use_twist else None), x, residual,
+                       converged, iterations, in_range)
+        return _trimmed(nodes, sol, twist, sol.speedbrake_deg, sol.below_idle,
+                        Reuse(base, None if terms is None else twist, terms))
+
     def compiled_trimmed(self, trims: CompiledTrims, nodes: NodeConditions, x: FloatArray,
                          residual: FloatArray, converged: BoolArray,
                          iterations: npt.NDArray[np.int_], in_range: BoolArray
@@ -254,6 +311,29 @@ class CompiledTrims:
     reuse: Reuse
     twist_deg: FloatArray
     inertia: bool
+    start: FloatArray
+
+
+@dataclass(frozen=True)
+class AccelTrims:
+    """What the compiled passes of an acceleration read (the node model's
+    ``compiled_accel``): the trim solver's constants and tables (:class:`perfbox.trim.
+    kernel.Prepared`, its per-point data formed in the passes), the rating's and the
+    thrust and fuel-flow tables (:meth:`perfbox.aircraft.engine.EngineModel.
+    compiled_rating`), the airframe's S [m^2], c [m] and engine count, the winglet's
+    compiled terms and each node's twist offset [deg] (``twist`` False: the baseline), and
+    the unknowns (3, n) the first pass starts from."""
+
+    prepared: kernel.Prepared
+    rating: tuple[Any, ...]
+    pair: tuple[Any, ...]
+    s_ref_m2: float
+    mac_m: float
+    engines: int
+    twist: bool
+    winglet: tuple[FloatArray, int, int, float, float]
+    offset_deg: FloatArray
+    twist_deg: FloatArray
     start: FloatArray
 
 

@@ -143,6 +143,10 @@ class Accel:
     dvdt: FloatArray  # true-airspeed rate [m/s^2] where by_dvdt
     by_dvdt: bool
     step: float  # largest CAS step [m/s]
+    compiled_end: ClassVar[str | None] = "gains speed"
+    """The end test the compiled passes (:mod:`perfbox.flight.compiled_accel`) apply in
+    place of :meth:`stops` at a vertical speed: ``"gains speed"`` (dV/dt not positive),
+    ``"loses speed"`` (a deceleration's, not negative); None: none."""
 
     def grid(self, cas0: FloatArray, x0: FloatArray) -> FloatArray:
         # a target within SPEED_TOLERANCE of the start (a Mach's CAS converted back and

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight import actuator, compiled_climb
+from perfbox.flight import actuator, compiled_accel, compiled_climb
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -264,7 +264,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     first_moved = rho = None
     # a climb's passes may run compiled, row by row, once its twist is settled (from the
     # start where no row has a strategy)
-    fast = compiled_climb.applies(segment, scenarios, limit is not None) and hasattr(
+    fast = (compiled_climb.applies(segment, scenarios, limit is not None)
+            or compiled_accel.applies(segment, scenarios, limit is not None)) and hasattr(
         model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
@@ -372,7 +373,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         if predictable and rho is not None:
             # or, the twist held, the next pass would move no node by more than the
             # tolerance (these masses are within rho / (1 - rho) times the change)
-            with np.errstate(invalid="ignore", over="ignore"):
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 converged |= steady & ((moved <= PREDICTED_STOP) & (rho <= MAX_CONTRACTION)
                                        & (moved * rho / (1.0 - rho) <= 1.0))
         keep = done[:, None]
@@ -405,9 +406,38 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
     masses, from ``warm``, the given Newton starts, or the trims' own); None where they do
     not apply (the rows then go on in numpy passes). ``first_moved`` and ``y`` are
     updated in place; the result's ``rho`` is the contraction of every row."""
-    assert isinstance(segment, Climb)
     at = np.flatnonzero(~done[rows])
     mass, distance = y.mass[rows[at], cols[at]], y.x[rows[at], cols[at]]
+    rules = compiled_climb.Rules(
+        mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
+        predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
+        predictable=predictable, max_passes=max_passes, euler=euler)
+    rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
+    twist_at = (np.full(at.size, model.reference_twist_deg) if twist is None else twist[at])
+    if isinstance(segment, Accel):  # its nodes' conditions move with their altitudes
+        if (nodes is not None and warm is None) or np.count_nonzero(
+                ~done) > compiled_accel.MAX_ROWS:
+            return None
+        law = segment.law(rows[at])
+        cut = rows[at], cols[at]
+        trims_accel = model.compiled_accel(  # type: ignore[attr-defined]
+            node_conditions(segment, scenarios, idx[rows[at]], rows[at], s[cut],
+                            NodeStates(*(a[cut] for a in (y.t, y.x, y.mass, y.h)))),
+            law, twist_deg=twist_at,
+            warm_start=np.full((3, at.size), np.nan) if warm is None else warm[:, at])
+        if trims_accel is None:
+            return None
+
+        def finish(states: NodeStates, *solved: Any) -> tuple[NodeConditions, TrimmedNodes]:
+            final = node_conditions(segment, scenarios, idx[rows[at]], rows[at], s[cut],
+                                    states)
+            return final, model.accel_trimmed(  # type: ignore[attr-defined]
+                final, law, twist_at, *solved)
+
+        return compiled_accel.run(segment, trims_accel, rows, at, np.flatnonzero(~done), idx,
+                                  s, y, start, exempt, first_moved, rho_all, passes, rules,
+                                  scenarios, finish)
+    assert isinstance(segment, Climb)
     if nodes is None or trimmed is None:
         current = node_conditions(segment, scenarios, idx[rows], rows, s[rows, cols],
                                   NodeStates(*(a[rows, cols] for a in (y.t, y.x, y.mass, y.h))))
@@ -428,16 +458,9 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
             return None
         start_x = warm[:, at]
     trims = model.compiled_trims(  # type: ignore[attr-defined]
-        current, segment.law(rows[at]),
-        twist_deg=(np.full(at.size, model.reference_twist_deg) if twist is None
-                   else twist[at]), warm_start=start_x)
+        current, segment.law(rows[at]), twist_deg=twist_at, warm_start=start_x)
     if trims is None:
         return None
-    rules = compiled_climb.Rules(
-        mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
-        predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
-        predictable=predictable, max_passes=max_passes, euler=euler)
-    rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
     return compiled_climb.run(
         segment, trims, current, rows, at, np.flatnonzero(~done), s, y, start, exempt,
         first_moved, rho_all, passes, rules,

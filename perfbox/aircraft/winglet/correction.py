@@ -173,6 +173,12 @@ class WingletFit:
         """
         return self.delta_at(self.twist_terms(mach, twist_deg, policy=policy), alpha)
 
+    def compiled_terms(self) -> tuple[FloatArray, int, int, float, float]:
+        """What the compiled :meth:`twist_terms` (:mod:`perfbox.aircraft.winglet.kernel`)
+        reads: the Mach-polynomial matrix, the twist and α orders and the Mach range."""
+        return (np.ascontiguousarray(self._horner, dtype=float), self.order_twist,
+                self.order_alpha, float(self.mach_range[0]), float(self.mach_range[1]))
+
     def twist_terms(self, mach: npt.ArrayLike, twist_deg: npt.ArrayLike, *,
                     policy: str = "raise") -> TwistTerms:
         """The part of :meth:`delta` that does not depend on α: its polynomial in α at

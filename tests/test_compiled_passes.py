@@ -1,12 +1,15 @@
-"""A climb's later Picard passes compiled (perfbox.flight.compiled_climb) against the numpy passes.
+"""Compiled Picard passes (perfbox.flight.compiled_climb, compiled_accel) against the numpy passes.
 
 The reference is the same flight with the compiled passes switched off (every pass a numpy
 pass of perfbox.flight.sweep, with the same compiled trim solver). The compiled passes run
-the same trims, rates, quadrature and convergence test in the same order of operations,
-so the two may differ only where the compiled sine, cosine and logarithm differ from
-numpy's in the last bit: the tests allow rtol 1e-9 on every number of the summaries and
-histories (measured on the CRJ700, numba 0.68, numpy 2.4, x86-64: exactly equal) and
-require the same Picard passes in every sweep.
+the same trims, rates, quadrature and convergence test as the numpy passes, so the two
+differ only by rounding: the compiled sine, cosine and logarithm may differ from numpy's
+in the last bit, and an acceleration's compiled conditions take the CAS's partial
+derivatives at the node's own Mach number and impact pressure, where numpy forms them
+again from its TAS. The tests allow rtol 1e-9 on every number of the summaries and
+histories and require the same Picard passes in every sweep (measured on the CRJ700,
+numba 0.68, numpy 2.4, x86-64: climbs and idle descents exactly equal, accelerations
+within 2e-12 s, 8e-12 kg and 4e-12 ft).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import pandas as pd
 import pytest
 
 import perfbox
-from perfbox.flight import compiled_climb, sweep
+from perfbox.flight import compiled_accel, compiled_climb, sweep
 from perfbox.flight.route import builtin_route
 from perfbox.flight.segments import Climb
 from perfbox.flight.state import Scenarios
@@ -53,23 +56,26 @@ def _fly(ac: Any, monkeypatch: pytest.MonkeyPatch, *, compiled_passes: bool, **k
     compiled.set_kernel("numba")
     passes: list[int] = []
     runs = [0]
-    picard, run = sweep._picard, compiled_climb.run
+    picard = sweep._picard
 
     def counted_picard(*args: Any, **kwargs: Any) -> Any:
         out = picard(*args, **kwargs)
         passes.append(out[-1])
         return out
 
-    def counted_run(*args: Any, **kwargs: Any) -> Any:
-        out = run(*args, **kwargs)
-        runs[0] += out is not None
-        return out
+    def counted(run: Any) -> Any:
+        def counted_run(*args: Any, **kwargs: Any) -> Any:
+            out = run(*args, **kwargs)
+            runs[0] += out is not None
+            return out
+        return counted_run
 
     with monkeypatch.context() as m:
         m.setattr(sweep, "_picard", counted_picard)
-        m.setattr(compiled_climb, "run", counted_run)
-        if not compiled_passes:
-            m.setattr(compiled_climb, "applies", lambda *args: False)
+        for module in (compiled_climb, compiled_accel):
+            m.setattr(module, "run", counted(module.run))
+            if not compiled_passes:
+                m.setattr(module, "applies", lambda *args: False)
         frame, histories = perfbox.fly_batch(ac, SCENARIOS, histories=True, **kw)
     return frame, histories, passes, runs[0]
 
@@ -88,44 +94,51 @@ def test_compiled_passes_equal_the_numpy_passes(ac: Any, monkeypatch: pytest.Mon
                                                 kw: dict[str, Any]) -> None:
     ref = _fly(ac, monkeypatch, compiled_passes=False, **kw)
     fast = _fly(ac, monkeypatch, compiled_passes=True, **kw)
-    assert ref[3] == 0 and fast[3] >= 3  # (each of the three climbs ran compiled passes)
+    # (the three climbs and the acceleration at 10,000 ft ran compiled passes)
+    assert ref[3] == 0 and fast[3] >= 4
     assert set(fast[0]["status"]) == {"ok", "ceiling"}
     _agree(ref, fast)
 
 
-def test_whole_flights_idle_descents_equal_the_numpy_passes(
+def test_whole_flights_descents_equal_the_numpy_passes(
         ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
-    # Gate to gate on a route: the idle descents' sweeps of the TOD iteration run compiled.
+    # Gate to gate on a route: the idle descents' and decelerations' sweeps of the TOD
+    # iteration run compiled.
     route = builtin_route("cyul_kdca_arrival")
     kinds: list[str] = []
-    run = compiled_climb.run
 
-    def kind_run(segment: Any, *args: Any, **kwargs: Any) -> Any:
-        out = run(segment, *args, **kwargs)
-        if out is not None:
-            kinds.append(type(segment).__name__)
-        return out
+    def kinds_of(run: Any) -> Any:
+        def kind_run(segment: Any, *args: Any, **kwargs: Any) -> Any:
+            out = run(segment, *args, **kwargs)
+            if out is not None:
+                kinds.append(type(segment).__name__)
+            return out
+        return kind_run
 
-    monkeypatch.setattr(compiled_climb, "run", kind_run)
+    for module in (compiled_climb, compiled_accel):
+        monkeypatch.setattr(module, "run", kinds_of(module.run))
     scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:3]
     compiled.set_kernel("numba")
     fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
-    assert "IdleDescent" in kinds
+    assert {"IdleDescent", "Decel"} <= set(kinds)
     with monkeypatch.context() as m:
-        m.setattr(compiled_climb, "applies", lambda *args: False)
+        for module in (compiled_climb, compiled_accel):
+            m.setattr(module, "applies", lambda *args: False)
         ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
     for a, b in zip(fast, ref, strict=True):
         pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=1e-12)
 
 
+@pytest.mark.parametrize("module", [compiled_climb, compiled_accel],
+                         ids=["climb", "accel"])
 def test_a_scenario_handed_back_is_flown_by_the_numpy_passes(
-        ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+        ac: Any, monkeypatch: pytest.MonkeyPatch, module: Any) -> None:
     # The first scenario of every compiled call gets a NaN Newton start: its trims fail, so
     # it is handed back before its first compiled pass, and its numpy passes (which start
     # from the unknowns of its last pass, as always) fly it as if none had run.
     ref = _fly(ac, monkeypatch, compiled_passes=False)
     compiled.set_kernel("numba")
-    driver = compiled_climb._compiled()
+    driver = module._compiled()
     states: list[np.ndarray] = []
 
     def poisoned(first_row: int, stop_row: int, order: Any, offsets: Any, *args: Any) -> None:
@@ -137,11 +150,33 @@ def test_a_scenario_handed_back_is_flown_by_the_numpy_passes(
         driver(first_row, stop_row, order, offsets, *args)
         states.append(args[-2].copy())
 
-    monkeypatch.setattr(compiled_climb, "_compiled", lambda: poisoned)
+    monkeypatch.setattr(module, "_compiled", lambda: poisoned)
     fast = _fly(ac, monkeypatch, compiled_passes=True)
     assert states and all(s[0] == compiled_climb.HANDED_BACK for s in states)
     assert any((s[1:] == compiled_climb.CONVERGED).all() and s.size > 1 for s in states)
     _agree(ref, fast)
+
+
+def test_large_sweeps_accelerate_in_numpy_passes(ac: Any, monkeypatch: pytest.MonkeyPatch
+                                                 ) -> None:
+    # Beyond MAX_ROWS unconverged scenarios an acceleration's passes stay numpy passes.
+    monkeypatch.setattr(compiled_accel, "MAX_ROWS", 3)
+    ran: list[tuple[str, int]] = []
+    run = compiled_accel.run
+
+    def sized_run(segment: Any, trims: Any, rows: Any, at: Any, scenario_rows: Any,
+                  *args: Any) -> Any:
+        ran.append((segment.label, scenario_rows.size))
+        return run(segment, trims, rows, at, scenario_rows, *args)
+
+    monkeypatch.setattr(compiled_accel, "run", sized_run)
+    compiled.set_kernel("numba")
+    perfbox.fly_batch(ac, SCENARIOS)  # (six accelerate at 10,000 ft)
+    assert ran and all(size <= 3 for _, size in ran)
+    assert "accel" not in {label for label, _ in ran}
+    ran.clear()
+    perfbox.fly_batch(ac, SCENARIOS.iloc[:3])
+    assert ("accel", 3) in ran
 
 
 def test_the_numpy_kernel_runs_no_compiled_pass(monkeypatch: pytest.MonkeyPatch) -> None:
