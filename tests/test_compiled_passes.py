@@ -1,15 +1,15 @@
 """Compiled Picard passes (perfbox.flight.compiled_climb, compiled_accel) against the numpy passes.
 
 The reference is the same flight with the compiled passes switched off (every pass a numpy
-pass of perfbox.flight.sweep, with the same compiled trim solver). The compiled passes run
-the same trims, rates, quadrature and convergence test as the numpy passes, so the two
-differ only by rounding: the compiled sine, cosine and logarithm may differ from numpy's
-in the last bit, and an acceleration's compiled conditions take the CAS's partial
-derivatives at the node's own Mach number and impact pressure, where numpy forms them
-again from its TAS. The tests allow rtol 1e-9 on every number of the summaries and
-histories and require the same Picard passes in every sweep (measured on the CRJ700,
-numba 0.68, numpy 2.4, x86-64: climbs and idle descents exactly equal, accelerations
-within 2e-12 s, 8e-12 kg and 4e-12 ft).
+pass of perfbox.flight.sweep, with the same compiled trim solver and twist search). The
+compiled passes run the same trims, twist choice, rates, quadrature and convergence test
+as the numpy passes, so the two differ only by rounding: the compiled sine, cosine and
+logarithm may differ from numpy's in the last bit, and an acceleration's compiled
+conditions take the CAS's partial derivatives at the node's own Mach number and impact
+pressure, where numpy forms them again from its TAS. The tests allow rtol 1e-9 on every
+number of the summaries and histories and require the same Picard passes in every sweep
+(measured on the CRJ700, numba 0.68, numpy 2.4, x86-64: within 2e-11 of every quantity,
+the twists the same).
 """
 
 from __future__ import annotations
@@ -100,10 +100,12 @@ def test_compiled_passes_equal_the_numpy_passes(ac: Any, monkeypatch: pytest.Mon
     _agree(ref, fast)
 
 
+@pytest.mark.parametrize("strategy", ["fixed", "max_distance"])
 def test_whole_flights_descents_equal_the_numpy_passes(
-        ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+        ac: Any, monkeypatch: pytest.MonkeyPatch, strategy: str) -> None:
     # Gate to gate on a route: the idle descents' and decelerations' sweeps of the TOD
-    # iteration run compiled.
+    # iteration run compiled (with max_distance, the idle descents choose the longest
+    # glide's twist in them).
     route = builtin_route("cyul_kdca_arrival")
     kinds: list[str] = []
 
@@ -119,12 +121,12 @@ def test_whole_flights_descents_equal_the_numpy_passes(
         monkeypatch.setattr(module, "run", kinds_of(module.run))
     scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:3]
     compiled.set_kernel("numba")
-    fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+    fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     assert {"IdleDescent", "Decel"} <= set(kinds)
     with monkeypatch.context() as m:
         for module in (compiled_climb, compiled_accel):
             m.setattr(module, "applies", lambda *args: False)
-        ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+        ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     for a, b in zip(fast, ref, strict=True):
         pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=1e-12)
 

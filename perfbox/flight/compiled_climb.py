@@ -3,13 +3,18 @@
 A pass of a climb's sweep (:func:`perfbox.flight.sweep._picard`), or of an idle descent's,
 moves nothing of a node but its mass: the altitude, speeds, wind and rating's thrust and
 fuel flow stay, so the trim equations change only in their weight and inertia terms.
-Once the nodes' trim inputs are assembled (and, with a strategy, the twist chosen), each
-pass is the trim of every node (the
+Once the nodes' trim inputs are assembled, each pass is the trim of every node (the
 compiled Newton iteration of :mod:`perfbox.trim.kernel`, from the previous pass's
 unknowns), the rates dt/dh, dx/dh, dm/dh, the segment's quadrature and the convergence
 test. This module runs those passes for each unconverged scenario in one compiled call,
 until the scenario has converged, with the sweep's own rules:
 
+- a scenario with a strategy chooses its nodes' twist in the sweep's twist pass, as
+  :meth:`perfbox.flight.model.TrimModel.trim_nodes` does: the compiled search of
+  :mod:`perfbox.trim.twist_kernel` from that pass's trims (their residuals and
+  Jacobians by the trim kernel's own functions), then the trims again at the chosen
+  twist (its winglet terms by :mod:`perfbox.aircraft.winglet.kernel`), which the later
+  passes fly; it does not converge before that pass;
 - a node is bad where its trim failed, a rate is not finite, no track can be held, or
   the segment's end test holds (a climb's rate below the residual rate, a node placed on
   a located ceiling excepted; an idle descent that does not descend); past the first bad
@@ -23,8 +28,8 @@ until the scenario has converged, with the sweep's own rules:
 A scenario whose trim does not converge at some node in a pass is handed back before that
 pass: the sweep's numpy pass flies it again, with the scipy fallback of the trims. The
 numpy passes stay the reference, and are what runs without numba or with
-``set_kernel("numpy")``; the two agree to the trims' tolerance (the compiled sine,
-cosine and logarithm may differ from numpy's in the last bit).
+``set_kernel("numpy")``; the two agree to rounding (the compiled sine, cosine and
+logarithm may differ from numpy's in the last bit).
 """
 
 from __future__ import annotations
@@ -38,12 +43,13 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.flight.model import CompiledTrims
 from perfbox.flight.segments import Climb, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.tables import compiled
-from perfbox.trim import kernel
-from perfbox.trim.kernel import INERTIA, MASS, WEIGHT
+from perfbox.trim import kernel, twist_kernel
+from perfbox.trim.kernel import INERTIA, MACH, MASS, WEIGHT
 from perfbox.units import G0
 
 FloatArray = npt.NDArray[np.float64]
@@ -67,6 +73,7 @@ class Rules:
     predictable: bool
     max_passes: int
     euler: bool
+    twist_pass: int
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,17 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     arrays = (y.t, y.x, y.mass, y.h)
     for a in arrays:
         assert a.flags.c_contiguous and a.flags.writeable
+    out_twist = np.array(trims.twist_deg, dtype=float)
+    search = trims.search
+    if search is None:
+        choose_row = np.zeros(scenario_rows.size, dtype=bool)
+        per_search = np.zeros((4, n))
+        constants, engine = _NO_SEARCH
+    else:
+        choose_row = np.ascontiguousarray(search.chooses[offsets[:-1]])
+        per_search = np.stack([search.code, search.cost_index_kg_s, c.altitude,
+                               np.broadcast_to(c.isa_dev, (n,))]).astype(float)
+        constants, engine = search.constants, search.engine
 
     def part(first_row: int, stop_row: int) -> None:
         sweep(first_row, stop_row, scenario_rows, offsets, s, *arrays, start, x0, p.data, dvdt,
@@ -184,7 +202,8 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
               first_moved, rho, passes,
               rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
               rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
-              out_x, out_r, out_conv, out_iter, out_inside, mass_at, dist_at, state,
+              choose_row, per_search, rules.twist_pass, constants, engine,
+              out_x, out_r, out_conv, out_iter, out_inside, mass_at, dist_at, out_twist, state,
               done_passes)
 
     # the threads' parts of the nodes, each cut at the start of a row
@@ -194,7 +213,8 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     if not moved.any():
         return None
     final = nodes.with_mass(mass_at, dist_at, None, None)
-    trimmed = trimmed_at(trims, final, out_x, out_r, out_conv, out_iter, out_inside)
+    trimmed = trimmed_at(trims, final, out_x, out_r, out_conv, out_iter, out_inside,
+                         out_twist)
     return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=state,
                   passes=done_passes, rho=rho)
 
@@ -214,15 +234,26 @@ def _compiled() -> Callable[..., Any]:
     the trim kernel's compiled Newton iteration."""
     global _driver
     if _driver is None:
-        newton = kernel._compiled()
         compiled.jit_functions(globals(), _per_row.names, (), imported={
-            "_newton_points": newton})
+            "_newton_points": kernel._compiled(),
+            "_residual_jacobian": kernel._residual_jacobian,
+            "_search_points": twist_kernel._compiled(),
+            "_terms_points": winglet_kernel._compiled()})
         _driver = globals()["_climb_rows"]
     return _driver
 
 
-def _newton_points(*args: Any) -> Any:  # bound to the trim kernel's on compiling
+def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
+
+
+_newton_points = _residual_jacobian = _search_points = _terms_points = _unbound
+_NO_INCREMENTS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True)
+"""A clean trim's configuration increments (:func:`perfbox.trim.kernel._increments`)."""
+_NO_SEARCH = ((np.zeros((1, 1)), 1, 0, 0.0, 1.0, 0.0, 0.0, 1.0, np.zeros(3), np.zeros(1), 0,
+               0.0, 0.0),
+              twist_kernel._Engine.empty().arrays())
+"""The search's inputs where no row chooses (of the same types)."""
 
 
 @_per_row
@@ -237,21 +268,38 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 first_moved: FloatArray, rho: FloatArray, passes0: int, max_passes: int,
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
+                choose_row: BoolArray, per_search: FloatArray, twist_pass: int,
+                search: tuple[Any, ...], engine: tuple[Any, ...],
                 out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
                 out_iter: npt.NDArray[np.int64], out_inside: BoolArray, mass_at: FloatArray,
-                dist_at: FloatArray, state: npt.NDArray[np.int64],
+                dist_at: FloatArray, out_twist: FloatArray, state: npt.NDArray[np.int64],
                 done_passes: npt.NDArray[np.int64]) -> None:
     """The passes of the rows ``order[first_row:stop_row]`` (see :func:`run`); the nodes of
-    ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]`` (its columns from 0)."""
+    ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]`` (its columns from 0).
+
+    A row with ``choose_row`` chooses its nodes' twist in pass ``twist_pass``, as
+    :meth:`perfbox.flight.model.TrimModel.trim_nodes` does: the compiled search
+    (:func:`perfbox.trim.twist_kernel._search_points`, with ``search`` its constants and
+    ``per_search`` each node's strategy code, cost index [kg/s], altitude [m] and ΔISA [K])
+    from the pass's trims and their Jacobians, then the trims again at the chosen twist,
+    which the later passes fly (``out_twist``); before that pass it does not converge.
+    """
     k = s.shape[1]
     f = np.zeros((4, k))
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
+    (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, grid,
+     stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
     for i in range(first_row, stop_row):
         r = order[i]
         a, b = offsets[i], offsets[i + 1]
         nn = b - a
         p = passes0
+        flown = twist
+        gg = g[:, :, a:b].copy() if twist else g
+        a_lo, a_hi = alpha_lo_deg, alpha_hi_deg  # (the fit's with a twist flown)
+        chosen = not choose_row[i]
+        row_twist = out_twist[a:b].copy()
         while True:
             if p >= max_passes:
                 state[i] = 3
@@ -263,14 +311,39 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 d[MASS, j] = mass
                 if inertia:
                     d[INERTIA, j] = mass * dvdt[a + j]
-            gg = g[:, :, a:b].copy() if twist else g
             xs, rs, cv, it, ins = _newton_points(
                 warm[:, a:b].copy(), d, unknown, max_step, tol, max_iter, constants, tables,
-                twist, gg, alpha_lo_deg, alpha_hi_deg, configured, config)
+                flown, gg, a_lo, a_hi, configured, config)
             if not cv.all():
                 state[i] = 2  # the numpy pass, with its fallback, flies this one
                 break
+            choice = not chosen and p + 1 == twist_pass
+            if choice:
+                # the strategy's twist at this pass's trims, then the trims at that twist
+                best = _choose(xs, d, unknown, constants, tables, flown, gg, a_lo, a_hi,
+                               fit_alpha_lo, fit_alpha_hi, tas[a:b], ratio[a:b], tail[a:b],
+                               cross[a:b], fuel[a:b], per_search[:, a:b], horner, n_twist,
+                               p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
+                               grid, stencils, kind, engine)
+                terms = np.empty((p_alpha + 1, 3, nn))
+                offset = np.empty(nn)
+                for j in range(nn):
+                    x = best[j]
+                    x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
+                    offset[j] = x - twist_ref
+                _terms_points(horner, d[MACH], offset, n_twist, p_alpha, mach_lo, mach_hi,
+                              terms)
+                xs, rs, cv, it, ins = _newton_points(
+                    xs, d, unknown, max_step, tol, max_iter, constants, tables, True, terms,
+                    fit_alpha_lo, fit_alpha_hi, configured, config)
+                if not cv.all():
+                    state[i] = 2
+                    break
             p += 1
+            if choice:
+                flown, gg, chosen = True, terms, True
+                a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
+                row_twist[:] = best
             # the rates at the nodes and the first that ends the climb
             first = k
             f[:, :] = 0.0
@@ -310,8 +383,11 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 c = rho[r]
                 converged = converged or (moved <= predicted_stop and c <= max_contraction
                                           and moved * c / (1.0 - c) <= 1.0)
+            if p < twist_pass and not chosen:
+                converged = False  # (the strategy has yet to choose)
             for j in range(nn):
                 q = a + j
+                out_twist[q] = row_twist[j]
                 mass_at[q] = ym[r, j]
                 dist_at[q] = yx[r, j]
                 out_conv[q] = cv[j]
@@ -327,6 +403,46 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             if converged:
                 state[i] = 1
                 break
+
+
+@_per_row
+def _choose(xs: FloatArray, d: FloatArray, unknown: int, constants: FloatArray,
+            tables: FloatArray, twist: bool, g: FloatArray, alpha_lo_deg: float,
+            alpha_hi_deg: float, fit_alpha_lo: float, fit_alpha_hi: float,
+            tas: FloatArray, ratio: FloatArray, tail: FloatArray,
+            cross: FloatArray, fuel: FloatArray, per_search: FloatArray, horner: FloatArray,
+            n_twist: int, p_alpha: int, mach_lo: float, mach_hi: float, twist_ref: float,
+            twist_lo: float, twist_hi: float, grid: FloatArray, stencils: FloatArray,
+            kind: int, engine: tuple[Any, ...]) -> FloatArray:
+    """The twist [deg] the compiled search chooses at one row's solved trims ``xs``: their
+    residuals and Jacobians (as ``Problem.fun_jac`` forms them for
+    :func:`perfbox.trim.twist_kernel.search`) and the objective's inputs."""
+    nn = xs.shape[1]
+    r0 = np.empty((3, nn))
+    jac = np.empty((3, 3, nn))
+    per_point = np.empty((9, nn))
+    for j in range(nn):
+        r, jj, _ = _residual_jacobian(xs[0, j], xs[1, j], xs[2, j], d, j, unknown, constants,
+                                      tables, twist, g, alpha_lo_deg, alpha_hi_deg, False,
+                                      _NO_INCREMENTS)
+        for u in range(3):
+            r0[u, j] = r[u]
+            for v in range(3):
+                jac[u, v, j] = jj[u][v]
+        along = tas[j] * math.cos(xs[2, j])
+        square = along**2 - cross[j]**2
+        gs = (math.sqrt(square) if square > 0.0 else math.nan) + tail[j]
+        per_point[0, j], per_point[1, j] = per_search[0, j], per_search[1, j]
+        per_point[2, j], per_point[3, j], per_point[4, j] = gs, tas[j], ratio[j]
+        per_point[5, j], per_point[6, j] = xs[2, j], fuel[j]
+        per_point[7, j], per_point[8, j] = per_search[2, j], per_search[3, j]
+    (count, e_grids, e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
+     f_strides, f_offsets, f_stack) = engine
+    return _search_points(xs, r0, jac, d, unknown, constants, tables, horner, n_twist, p_alpha,
+                          mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, fit_alpha_lo,
+                          fit_alpha_hi, grid, stencils, kind, per_point, count, e_grids,
+                          e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
+                          f_strides, f_offsets, f_stack)
 
 
 @_per_row

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.winglet.correction import WingletFit
 from perfbox.flight.state import (
     Attitude,
     NodeConditions,
@@ -21,7 +23,7 @@ from perfbox.flight.state import (
     TrimmedNodes,
     ground_speed,
 )
-from perfbox.trim import kernel
+from perfbox.trim import kernel, twist_kernel
 from perfbox.trim import twist as strat
 from perfbox.trim.assembly import (
     SpeedLaw,
@@ -181,7 +183,8 @@ class TrimModel:
             base, None if terms is None else twist, terms))
 
     def compiled_trims(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
-                       warm_start: FloatArray) -> CompiledTrims | None:
+                       warm_start: FloatArray, scenarios: Scenarios | None = None
+                       ) -> CompiledTrims | None:
         """The trims of ``nodes`` (at the twist ``twist_deg`` [deg], from the unknowns
         ``warm_start`` (3, n), NaN where none) as the compiled trim solver reads them, for
         passes that move only the nodes' masses; None where that solver does not solve
@@ -191,7 +194,9 @@ class TrimModel:
         rating's, so a new mass changes nothing of a node but the weight and the
         inertia terms of its trim equations (:func:`perfbox.trim.kernel.point_inputs`).
         The inputs are those an earlier pass assembled (``nodes.assembled``), or
-        assembled now.
+        assembled now. With ``scenarios``, the nodes whose strategy chooses a twist in
+        this law (as :meth:`trim_nodes` chooses) get the compiled search's inputs
+        (:attr:`CompiledTrims.search`), for the compiled passes to choose it.
         """
         if law.kind is not TrimKind.RATED:
             return None
@@ -214,11 +219,49 @@ class TrimModel:
         start = np.asarray(warm_start, dtype=float)
         if not np.isfinite(start).all():  # (as solve_trim starts)
             start = np.where(np.isfinite(start), start, problem.initial_guess())
+        search = None
+        if scenarios is not None:
+            search = self._search(nodes, law, scenarios)
+            if search is False:
+                return None
         return CompiledTrims(
             prepared=kernel.prepare(problem, problem.max_step(), tol=TOLERANCE),
             inputs=inputs, reuse=Reuse(reuse.inputs, None if terms is None else twist, terms),
             twist_deg=twist, inertia=problem.inertia is not None,
-            start=np.ascontiguousarray(start))
+            start=np.ascontiguousarray(start),
+            search=search if isinstance(search, TwistSearch) else None)
+
+    def _search(self, nodes: NodeConditions, law: SpeedLaw, scenarios: Scenarios
+                ) -> TwistSearch | bool:
+        """The compiled twist search's inputs for the nodes that choose a twist in a rated
+        law (a climb's, or an idle descent's: the longest glide); True where none chooses,
+        False where the compiled search does not cover them."""
+        codes = scenarios.strategy[nodes.scenario]
+        kind = "descent" if law.rating == "IDLE" else "climb"
+        chooses = self.has_winglet & (codes != strat.FIXED_CODE)
+        if kind == "descent":
+            allowed = [strat.CODES[k] for k in DESCENT_STRATEGIES["descent"]]
+            chooses &= np.isin(codes, allowed)
+        if not chooses.any():
+            return True
+        ac = self.aircraft
+        fit = ac.aero.winglet
+        if not (isinstance(fit, WingletFit) and isinstance(ac.aero, AeroModel)):
+            return False
+        lo, hi = ac.aero.twist_range_deg
+        horner, n_twist, p_alpha, mach_lo, mach_hi = fit.compiled_terms()
+        twist_lo, twist_hi = fit.twist_range_deg
+        return TwistSearch(
+            chooses=chooses, code=codes.astype(float),
+            cost_index_kg_s=np.asarray(scenarios.cost_index_kg_min[nodes.scenario],
+                                       dtype=float) / 60.0,
+            constants=(horner, n_twist, p_alpha, mach_lo, mach_hi, float(fit.twist_ref_deg),
+                       float(twist_lo), float(twist_hi),
+                       np.ascontiguousarray(np.linspace(lo, hi, strat.GRID_POINTS)),
+                       np.array(strat.REFINE_STENCILS_DEG, dtype=float),
+                       twist_kernel.KINDS[kind], float(fit.alpha_range_deg[0]),
+                       float(fit.alpha_range_deg[1])),
+            engine=twist_kernel._Engine.empty().arrays())
 
     def compiled_accel(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
                        warm_start: FloatArray) -> AccelTrims | None:
@@ -279,15 +322,22 @@ class TrimModel:
 
     def compiled_trimmed(self, trims: CompiledTrims, nodes: NodeConditions, x: FloatArray,
                          residual: FloatArray, converged: BoolArray,
-                         iterations: npt.NDArray[np.int_], in_range: BoolArray
-                         ) -> TrimmedNodes:
+                         iterations: npt.NDArray[np.int_], in_range: BoolArray,
+                         twist_deg: FloatArray | None = None) -> TrimmedNodes:
         """The trimmed nodes of unknowns ``x`` (3, n) that the compiled passes of
-        ``trims`` solved at the masses of ``nodes`` (as :meth:`trim_nodes` returns them)."""
+        ``trims`` solved at the masses of ``nodes`` and the twist ``twist_deg`` [deg]
+        (None: ``trims``'), as :meth:`trim_nodes` returns them."""
         mass = nodes.condition.mass
+        reuse = trims.reuse.with_mass(mass)
         inputs = replace(trims.inputs, mass=mass)
+        twist = trims.twist_deg if twist_deg is None else twist_deg
+        if not np.array_equal(twist, trims.twist_deg):  # (chosen in the compiled passes)
+            use_twist = bool(np.any(twist != self.reference_twist_deg))
+            terms = self._twist_terms(nodes.condition.mach, twist) if use_twist else None
+            inputs = reuse.inputs.with_twist(twist if use_twist else None)
+            reuse = Reuse(reuse.inputs, None if terms is None else twist, terms)
         sol = solution(self.aircraft, inputs, x, residual, converged, iterations, in_range)
-        return _trimmed(nodes, sol, trims.twist_deg, sol.speedbrake_deg, sol.below_idle,
-                        trims.reuse.with_mass(mass))
+        return _trimmed(nodes, sol, twist, sol.speedbrake_deg, sol.below_idle, reuse)
 
     def _twist_terms(self, mach: FloatArray, twist: FloatArray) -> Any:
         """The winglet correction's α-independent terms at these Mach numbers and twists
@@ -304,7 +354,8 @@ class CompiledTrims:
     (:meth:`TrimModel.compiled_trims`): ``prepared`` its arrays, ``inputs`` the trims'
     inputs (with the twist), ``reuse`` what a later pass reuses of them, ``twist_deg`` the
     twist [deg], ``inertia`` whether the inputs' inertia row is the mass times dV/dt,
-    ``start`` the unknowns (3, n) the first compiled pass starts from."""
+    ``start`` the unknowns (3, n) the first compiled pass starts from, ``search`` the
+    twist search's inputs where nodes choose their twist in the passes (None: none)."""
 
     prepared: kernel.Prepared
     inputs: TrimInputs
@@ -312,6 +363,23 @@ class CompiledTrims:
     twist_deg: FloatArray
     inertia: bool
     start: FloatArray
+    search: TwistSearch | None = None
+
+
+@dataclass(frozen=True)
+class TwistSearch:
+    """The compiled twist search's inputs (:func:`perfbox.trim.twist_kernel._search_points`)
+    at the nodes of a sweep: which choose (their scenario's strategy does, in this law),
+    the strategy codes and cost indices [kg/s], the search's constants (the winglet
+    fit's Mach polynomials and orders, Mach range, reference twist and twist range
+    [deg], the coarse grid and the refinement stencils [deg], the segment kind) and its
+    engine tables (none: a rated law's fuel flow is the rating's)."""
+
+    chooses: npt.NDArray[np.bool_]
+    code: FloatArray
+    cost_index_kg_s: FloatArray
+    constants: tuple[Any, ...]
+    engine: tuple[Any, ...]
 
 
 @dataclass(frozen=True)

@@ -262,14 +262,16 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     first_moved = rho = None
-    # a climb's passes may run compiled, row by row, once its twist is settled (from the
-    # start where no row has a strategy)
-    fast = (compiled_climb.applies(segment, scenarios, limit is not None)
-            or compiled_accel.applies(segment, scenarios, limit is not None)) and hasattr(
-        model, "compiled_trims")
+    # a sweep's passes may run compiled, row by row: a climb's from the start (the
+    # strategies choosing their twist in them), an acceleration's once the twist is
+    # settled (from the start where no row has a strategy)
+    choosing = compiled_climb.applies(segment, scenarios, limit is not None)
+    fast = (choosing or compiled_accel.applies(segment, scenarios, limit is not None)
+            ) and hasattr(model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
-        if fast and (passes > TWIST_PASS or not strategic[~done].any()):
+        if fast and (passes > TWIST_PASS or (passes == 1 and choosing)
+                     or not strategic[~done].any()):
             fast = False  # (once: a row handed back is flown by the numpy passes)
             if first_moved is None:
                 first_moved = np.zeros(m)
@@ -411,7 +413,7 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
     rules = compiled_climb.Rules(
         mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
         predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
-        predictable=predictable, max_passes=max_passes, euler=euler)
+        predictable=predictable, max_passes=max_passes, euler=euler, twist_pass=TWIST_PASS)
     rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
     twist_at = (np.full(at.size, model.reference_twist_deg) if twist is None else twist[at])
     if isinstance(segment, Accel):  # its nodes' conditions move with their altitudes
@@ -458,7 +460,8 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
             return None
         start_x = warm[:, at]
     trims = model.compiled_trims(  # type: ignore[attr-defined]
-        current, segment.law(rows[at]), twist_deg=twist_at, warm_start=start_x)
+        current, segment.law(rows[at]), twist_deg=twist_at, warm_start=start_x,
+        scenarios=scenarios if passes < TWIST_PASS else None)
     if trims is None:
         return None
     return compiled_climb.run(
