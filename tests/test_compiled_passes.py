@@ -122,7 +122,9 @@ def test_whole_flights_descents_equal_the_numpy_passes(
     scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:3]
     compiled.set_kernel("numba")
     fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
-    assert {"IdleDescent", "Decel"} <= set(kinds)
+    # (with a strategy a deceleration's passes run compiled only after the twist pass, and
+    # these converge in two)
+    assert ({"IdleDescent", "Decel"} if strategy == "fixed" else {"IdleDescent"}) <= set(kinds)
     with monkeypatch.context() as m:
         for module in (compiled_climb, compiled_accel):
             m.setattr(module, "applies", lambda *args: False)
