@@ -6,10 +6,12 @@ compiled passes run the same trims, twist choice, rates, quadrature and converge
 as the numpy passes, so the two differ only by rounding: the compiled sine, cosine and
 logarithm may differ from numpy's in the last bit, and an acceleration's compiled
 conditions take the CAS's partial derivatives at the node's own Mach number and impact
-pressure, where numpy forms them again from its TAS. The tests allow rtol 1e-9 on every
-number of the summaries and histories and require the same Picard passes in every sweep
-(measured on the CRJ700, numba 0.68, numpy 2.4, x86-64: within 2e-11 of every quantity,
-the twists the same).
+pressure, where numpy forms them again from its TAS. A last-bit difference in a trim's
+inputs may change where its Newton iteration stops (every scaled residual below 1e-10):
+the converged angles then differ by up to about 1e-10 rad, 1e-8 relative. The tests allow
+rtol 1e-7 (atol 1e-9) on every number of the summaries and histories and require the
+same Picard passes in every sweep (measured on the CRJ700, numba 0.68, numpy 2.4,
+x86-64: at most 8e-9 relative, in a whole flight with max_distance; the twists the same).
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ from perfbox.tables import compiled
 
 pytestmark = pytest.mark.usefixtures("kernel_choice")
 
-RTOL = 1e-9  # see the module docstring
+RTOL = 1e-7  # see the module docstring
+ATOL = 1e-9
 
 SCENARIOS = pd.DataFrame({
     "mass_kg": [30000.0, 33000.0, 27000.0, 31000.0, 34000.0, 29000.0],
@@ -84,8 +87,8 @@ def _agree(ref: Any, fast: Any) -> None:
     frame_ref, hist_ref, passes_ref, _ = ref
     frame, hist, passes, _ = fast
     assert passes == passes_ref
-    pd.testing.assert_frame_equal(frame, frame_ref, check_exact=False, rtol=RTOL, atol=0.0)
-    pd.testing.assert_frame_equal(hist, hist_ref, check_exact=False, rtol=RTOL, atol=1e-12)
+    pd.testing.assert_frame_equal(frame, frame_ref, check_exact=False, rtol=RTOL, atol=ATOL)
+    pd.testing.assert_frame_equal(hist, hist_ref, check_exact=False, rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize("kw", [{}, {"strategy": "min_time"}, {"integrator": "euler"}],
@@ -130,7 +133,7 @@ def test_whole_flights_descents_equal_the_numpy_passes(
             m.setattr(module, "applies", lambda *args: False)
         ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     for a, b in zip(fast, ref, strict=True):
-        pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=1e-12)
+        pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize("module", [compiled_climb, compiled_accel],

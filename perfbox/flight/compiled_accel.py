@@ -18,7 +18,9 @@ one compiled call, as the numpy pass does them:
   pass's unknowns), the rates dt/dCAS, dx/dCAS, dm/dCAS, dh/dCAS with the CAS's partial
   derivatives, the end test (no speed gained, or none lost in a deceleration);
 - the trapezoidal rule (or Euler) over the CAS, and the convergence test on the masses
-  and altitudes of :mod:`perfbox.flight.sweep`.
+  and altitudes of :mod:`perfbox.flight.sweep`;
+- a scenario with a strategy chooses its nodes' twist in the sweep's twist pass, as the
+  climb's compiled passes choose it (:func:`perfbox.flight.compiled_climb._choose`).
 
 A sweep of more than :data:`MAX_ROWS` unconverged scenarios stays in numpy passes. A
 scenario is handed back to the numpy pass before a pass in which a node leaves the
@@ -41,6 +43,7 @@ from perfbox.aircraft import engine_kernel
 from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.atmosphere import constants as atc
 from perfbox.atmosphere import kernels as atk
+from perfbox.flight import compiled_climb
 from perfbox.flight.compiled_climb import Passes, Rules, _cols
 from perfbox.flight.model import AccelTrims
 from perfbox.flight.segments import Accel, NodeStates
@@ -102,9 +105,9 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
     convergence.
 
     Arguments as :func:`perfbox.flight.compiled_climb.run`; ``scen`` is the scenario of
-    each segment row, ``finish(states, x, residual, converged, iterations, in_range)`` the
-    conditions and trimmed nodes of the unknowns ``x`` (3, n) solved at the nodes'
-    final states (a :class:`NodeStates` of flat arrays).
+    each segment row, ``finish(states, twist, x, residual, converged, iterations,
+    in_range)`` the conditions and trimmed nodes of the unknowns ``x`` (3, n) solved at
+    the nodes' final states (a :class:`NodeStates` of flat arrays) and twists [deg].
     """
     n = at.size
     m = s.shape[0]
@@ -135,24 +138,37 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
     ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])
     offset = np.ascontiguousarray(trims.offset_deg, dtype=float)
 
+    out_twist = np.array(trims.twist_deg, dtype=float)
+    search = trims.search
+    if search is None:
+        choose_row = np.zeros(scenario_rows.size, dtype=bool)
+        per_search = np.zeros((2, n))
+        constants = engine = None  # (the kernel's variant without the twist choice)
+    else:
+        choose_row = np.ascontiguousarray(search.chooses[offsets[:-1]])
+        per_search = np.stack([search.code, search.cost_index_kg_s]).astype(float)
+        constants, engine = search.constants, search.engine
+
     def part(first_row: int, stop_row: int) -> None:
         sweep(first_row, stop_row, scenario_rows, offsets, s, *arrays, start, x0, per_node,
               p.unknown, p.max_step, p.tol, p.max_iter, p.constants, p.tables,
               trims.twist, horner, n_twist, p_alpha, mach_lo, mach_hi, offset,
-              p.alpha_lo_deg, p.alpha_hi_deg, trims.rating, trims.pair, trims.s_ref_m2,
+              p.alpha_lo_deg, p.alpha_hi_deg, p.configured, p.config, trims.rating,
+              trims.pair, trims.s_ref_m2,
               trims.mac_m, trims.engines, END_TESTS[str(segment.compiled_end)], ex,
               first_moved, rho, passes, rules.max_passes, rules.mass_tolerance_kg,
               rules.altitude_tolerance_m, rules.predicted_stop, rules.max_contraction,
-              rules.predictable, rules.euler, out_x, out_r, out_conv, out_iter, out_inside,
-              state_at, state, done_passes)
+              rules.predictable, rules.euler, choose_row, per_search, rules.twist_pass,
+              constants, engine, out_x, out_r, out_conv, out_iter, out_inside, state_at,
+              out_twist, state, done_passes)
 
     # the threads' parts of the nodes, each cut at the start of a row
     compiled.run_split(lambda i, j: part(int(offsets.searchsorted(i)),
                                          int(offsets.searchsorted(j))), n)
     if not (done_passes > passes).any():
         return None
-    nodes, trimmed = finish(NodeStates(*state_at), out_x, out_r, out_conv, out_iter,
-                            out_inside)
+    nodes, trimmed = finish(NodeStates(*state_at), out_twist, out_x, out_r, out_conv,
+                            out_iter, out_inside)
     return Passes(rows=scenario_rows, at=at, nodes=nodes, trimmed=trimmed, state=state,
                   passes=done_passes, rho=rho)
 
@@ -171,10 +187,12 @@ def _compiled() -> Callable[..., Any]:
     global _driver
     if _driver is None:
         winglet_kernel._compiled()
+        compiled_climb._compiled()
         compiled.jit_functions(globals(), _per_row.names, _ATMOSPHERE, imported={
             "_newton_points": kernel._compiled(),
             "_rated_points": engine_kernel._compiled("_rated_points"),
-            "_terms_points": winglet_kernel._terms_points})
+            "_terms_points": winglet_kernel._terms_points,
+            "_choose": compiled_climb._choose})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -183,7 +201,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _rated_points = _terms_points = _unbound
+_newton_points = _rated_points = _terms_points = _choose = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -197,19 +215,25 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 max_step: FloatArray, tol: float, max_iter: int, constants: FloatArray,
                 tables: FloatArray, twist: bool, horner: FloatArray, n_twist: int,
                 p_alpha: int, mach_lo: float, mach_hi: float, offset_deg: FloatArray,
-                alpha_lo_deg: float, alpha_hi_deg: float, rating: Any, pair: Any,
+                alpha_lo_deg: float, alpha_hi_deg: float, configured: bool, config: Any,
+                rating: Any, pair: Any,
                 s_ref: float, mac: float, engines: int, end_test: int, exempt: BoolArray,
                 first_moved: FloatArray, rho: FloatArray, passes0: int, max_passes: int,
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
+                choose_row: BoolArray, per_search: FloatArray, twist_pass: int,
+                search: tuple[Any, ...] | None, engine: tuple[Any, ...] | None,
                 out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
                 out_iter: npt.NDArray[np.int64], out_inside: BoolArray, state_at: FloatArray,
-                state: npt.NDArray[np.int64], done_passes: npt.NDArray[np.int64]) -> None:
+                out_twist: FloatArray, state: npt.NDArray[np.int64],
+                done_passes: npt.NDArray[np.int64]) -> None:
     """The passes of the rows ``order[first_row:stop_row]`` (see :func:`run`): the nodes of
     ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]``, ``per_node`` their CAS
     [m/s], ΔISA [K], CG [% MAC], vertical speed [m/s], tailwind at 0 ft [kt], its gradient
     [kt/ft] and crosswind [kt]; ``state_at`` (4, n) receives each node's (t, x, m, h) of
-    its last pass."""
+    its last pass. A row with ``choose_row`` chooses its nodes' twist in pass
+    ``twist_pass`` as :func:`perfbox.flight.compiled_climb._climb_rows` does
+    (``per_search``: each node's strategy code and cost index [kg/s])."""
     k = s.shape[1]
     f = np.zeros((4, k))
     new = np.empty((4, k))
@@ -220,6 +244,11 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
         a, b = offsets[i], offsets[i + 1]
         nn = b - a
         p = passes0
+        flown = twist
+        a_lo, a_hi = alpha_lo_deg, alpha_hi_deg  # (the fit's with a twist flown)
+        row_offset = offset_deg[a:b].copy()
+        chosen = not choose_row[i]
+        row_twist = out_twist[a:b].copy()
         tas = np.empty(nn)
         density = np.empty(nn)
         ratio = np.empty(nn)
@@ -310,18 +339,49 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 d[MOMENT, j] = thrust * constants[1] / qsc
                 d[INERTIA, j] = 0.0
                 d[GEAR_IN, j] = 1.0
-            if twist:
+            if flown:
                 g = np.empty((p_alpha + 1, 3, nn))
-                _terms_points(horner, mach_row, offset_deg[a:b], n_twist, p_alpha, mach_lo,
+                _terms_points(horner, mach_row, row_offset, n_twist, p_alpha, mach_lo,
                               mach_hi, g)
             else:
                 g = blank
-            xs, rs, cv, it, ins = _newton_points(
+            xs, rs, cv, it, ins, jac = _newton_points(
                 warm[:, a:b].copy(), d, unknown, max_step, tol, max_iter, constants, tables,
-                twist, g, alpha_lo_deg, alpha_hi_deg, False, _BLANK)
+                flown, g, a_lo, a_hi, configured, config)
             if not cv.all():
                 state[i] = 2  # the numpy pass, with its fallback, flies this one
                 break
+            # (``search`` None, a call without strategies: the choice is not compiled)
+            if search is not None and not chosen and p + 1 == twist_pass:
+                # the strategy's twist at this pass's trims, then the trims at that twist
+                (_, _, _, _, _, twist_ref, twist_lo, twist_hi, grid, stencils, kind,
+                 fit_alpha_lo, fit_alpha_hi) = search
+                at_search = np.empty((4, nn))
+                for j in range(nn):
+                    at_search[0, j], at_search[1, j] = per_search[0, a + j], per_search[1, a + j]
+                    at_search[2, j], at_search[3, j] = yh[r, j], per_node[1, a + j]
+                best = _choose(xs, rs, jac, d[GAMMA], d, unknown, constants, tables,
+                               fit_alpha_lo, fit_alpha_hi, tas, ratio, tail,
+                               per_node[6, a:b] * KT, fuel, at_search, horner, n_twist,
+                               p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
+                               grid, stencils, kind, engine)
+                for j in range(nn):
+                    x = best[j]
+                    x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
+                    row_offset[j] = x - twist_ref
+                g = np.empty((p_alpha + 1, 3, nn))
+                _terms_points(horner, mach_row, row_offset, n_twist, p_alpha, mach_lo,
+                              mach_hi, g)
+                chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
+                xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
+                    xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, g,
+                    fit_alpha_lo, fit_alpha_hi, configured, config)
+                if not cv.all():
+                    state[i] = 2
+                    break
+                flown = chosen
+                a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
+                row_twist[:] = best
             p += 1
             # the rates at the nodes and the first that ends the segment
             first = k
@@ -364,8 +424,11 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 c = rho[r]
                 converged = converged or (moved <= predicted_stop and c <= max_contraction
                                           and moved * c / (1.0 - c) <= 1.0)
+            if p < twist_pass and not chosen:
+                converged = False  # (the strategy has yet to choose)
             for j in range(nn):
                 q = a + j
+                out_twist[q] = row_twist[j]
                 state_at[0, q], state_at[1, q] = yt[r, j], yx[r, j]
                 state_at[2, q], state_at[3, q] = ym[r, j], yh[r, j]
                 out_conv[q] = cv[j]
@@ -402,6 +465,3 @@ def _integrate_row(s: FloatArray, r: int, f: FloatArray, start: FloatArray, eule
                 c[u] += 0.5 * ds * (f[u, j - 1] + f[u, j])
             new[u, j] = c[u] + start[u, r]
 
-
-_BLANK = kernel._BLANK_CONFIG
-"""The placeholder of a clean trim's configuration tables."""

@@ -183,10 +183,10 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
         assert a.flags.c_contiguous and a.flags.writeable
     out_twist = np.array(trims.twist_deg, dtype=float)
     search = trims.search
-    if search is None:
+    if search is None:  # (the kernel's variant without the twist choice)
         choose_row = np.zeros(scenario_rows.size, dtype=bool)
         per_search = np.zeros((4, n))
-        constants, engine = _NO_SEARCH
+        constants = engine = None
     else:
         choose_row = np.ascontiguousarray(search.chooses[offsets[:-1]])
         per_search = np.stack([search.code, search.cost_index_kg_s, c.altitude,
@@ -236,7 +236,6 @@ def _compiled() -> Callable[..., Any]:
     if _driver is None:
         compiled.jit_functions(globals(), _per_row.names, (), imported={
             "_newton_points": kernel._compiled(),
-            "_residual_jacobian": kernel._residual_jacobian,
             "_search_points": twist_kernel._compiled(),
             "_terms_points": winglet_kernel._compiled()})
         _driver = globals()["_climb_rows"]
@@ -247,13 +246,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _residual_jacobian = _search_points = _terms_points = _unbound
-_NO_INCREMENTS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, True)
-"""A clean trim's configuration increments (:func:`perfbox.trim.kernel._increments`)."""
-_NO_SEARCH = ((np.zeros((1, 1)), 1, 0, 0.0, 1.0, 0.0, 0.0, 1.0, np.zeros(3), np.zeros(1), 0,
-               0.0, 0.0),
-              twist_kernel._Engine.empty().arrays())
-"""The search's inputs where no row chooses (of the same types)."""
+_newton_points = _search_points = _terms_points = _unbound
 
 
 @_per_row
@@ -269,7 +262,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
                 choose_row: BoolArray, per_search: FloatArray, twist_pass: int,
-                search: tuple[Any, ...], engine: tuple[Any, ...],
+                search: tuple[Any, ...] | None, engine: tuple[Any, ...] | None,
                 out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
                 out_iter: npt.NDArray[np.int64], out_inside: BoolArray, mass_at: FloatArray,
                 dist_at: FloatArray, out_twist: FloatArray, state: npt.NDArray[np.int64],
@@ -288,8 +281,6 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     f = np.zeros((4, k))
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
-    (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, grid,
-     stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
     for i in range(first_row, stop_row):
         r = order[i]
         a, b = offsets[i], offsets[i + 1]
@@ -311,20 +302,22 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 d[MASS, j] = mass
                 if inertia:
                     d[INERTIA, j] = mass * dvdt[a + j]
-            xs, rs, cv, it, ins = _newton_points(
+            xs, rs, cv, it, ins, jac = _newton_points(
                 warm[:, a:b].copy(), d, unknown, max_step, tol, max_iter, constants, tables,
                 flown, gg, a_lo, a_hi, configured, config)
             if not cv.all():
                 state[i] = 2  # the numpy pass, with its fallback, flies this one
                 break
-            choice = not chosen and p + 1 == twist_pass
-            if choice:
+            # (``search`` None, a call without strategies: the choice is not compiled)
+            if search is not None and not chosen and p + 1 == twist_pass:
                 # the strategy's twist at this pass's trims, then the trims at that twist
-                best = _choose(xs, d, unknown, constants, tables, flown, gg, a_lo, a_hi,
-                               fit_alpha_lo, fit_alpha_hi, tas[a:b], ratio[a:b], tail[a:b],
-                               cross[a:b], fuel[a:b], per_search[:, a:b], horner, n_twist,
-                               p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
-                               grid, stencils, kind, engine)
+                (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
+                 grid, stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
+                best = _choose(xs, rs, jac, xs[2], d, unknown, constants, tables,
+                               fit_alpha_lo, fit_alpha_hi, tas[a:b], ratio[a:b],
+                               tail[a:b], cross[a:b], fuel[a:b], per_search[:, a:b], horner,
+                               n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo,
+                               twist_hi, grid, stencils, kind, engine)
                 terms = np.empty((p_alpha + 1, 3, nn))
                 offset = np.empty(nn)
                 for j in range(nn):
@@ -333,17 +326,17 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                     offset[j] = x - twist_ref
                 _terms_points(horner, d[MACH], offset, n_twist, p_alpha, mach_lo, mach_hi,
                               terms)
-                xs, rs, cv, it, ins = _newton_points(
-                    xs, d, unknown, max_step, tol, max_iter, constants, tables, True, terms,
+                chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
+                xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
+                    xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, terms,
                     fit_alpha_lo, fit_alpha_hi, configured, config)
                 if not cv.all():
                     state[i] = 2
                     break
-            p += 1
-            if choice:
-                flown, gg, chosen = True, terms, True
+                flown, gg = chosen, terms
                 a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
                 row_twist[:] = best
+            p += 1
             # the rates at the nodes and the first that ends the climb
             first = k
             f[:, :] = 0.0
@@ -406,35 +399,27 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
 
 
 @_per_row
-def _choose(xs: FloatArray, d: FloatArray, unknown: int, constants: FloatArray,
-            tables: FloatArray, twist: bool, g: FloatArray, alpha_lo_deg: float,
-            alpha_hi_deg: float, fit_alpha_lo: float, fit_alpha_hi: float,
-            tas: FloatArray, ratio: FloatArray, tail: FloatArray,
-            cross: FloatArray, fuel: FloatArray, per_search: FloatArray, horner: FloatArray,
-            n_twist: int, p_alpha: int, mach_lo: float, mach_hi: float, twist_ref: float,
-            twist_lo: float, twist_hi: float, grid: FloatArray, stencils: FloatArray,
-            kind: int, engine: tuple[Any, ...]) -> FloatArray:
-    """The twist [deg] the compiled search chooses at one row's solved trims ``xs``: their
-    residuals and Jacobians (as ``Problem.fun_jac`` forms them for
-    :func:`perfbox.trim.twist_kernel.search`) and the objective's inputs."""
+def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
+            d: FloatArray, unknown: int, constants: FloatArray, tables: FloatArray,
+            fit_alpha_lo: float, fit_alpha_hi: float, tas: FloatArray, ratio: FloatArray,
+            tail: FloatArray, cross: FloatArray, fuel: FloatArray, per_search: FloatArray,
+            horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float, mach_hi: float,
+            twist_ref: float, twist_lo: float, twist_hi: float, grid: FloatArray,
+            stencils: FloatArray, kind: int, engine: tuple[Any, ...]) -> FloatArray:
+    """The twist [deg] the compiled search chooses at one row's solved trims ``xs`` (their
+    residuals ``r0`` and Jacobians ``jac`` there, from the Newton iteration's last
+    evaluation, as ``Problem.fun_jac`` forms them for
+    :func:`perfbox.trim.twist_kernel.search`; their path angles ``gamma`` [rad]) and the
+    objective's inputs."""
     nn = xs.shape[1]
-    r0 = np.empty((3, nn))
-    jac = np.empty((3, 3, nn))
     per_point = np.empty((9, nn))
     for j in range(nn):
-        r, jj, _ = _residual_jacobian(xs[0, j], xs[1, j], xs[2, j], d, j, unknown, constants,
-                                      tables, twist, g, alpha_lo_deg, alpha_hi_deg, False,
-                                      _NO_INCREMENTS)
-        for u in range(3):
-            r0[u, j] = r[u]
-            for v in range(3):
-                jac[u, v, j] = jj[u][v]
-        along = tas[j] * math.cos(xs[2, j])
+        along = tas[j] * math.cos(gamma[j])
         square = along**2 - cross[j]**2
         gs = (math.sqrt(square) if square > 0.0 else math.nan) + tail[j]
         per_point[0, j], per_point[1, j] = per_search[0, j], per_search[1, j]
         per_point[2, j], per_point[3, j], per_point[4, j] = gs, tas[j], ratio[j]
-        per_point[5, j], per_point[6, j] = xs[2, j], fuel[j]
+        per_point[5, j], per_point[6, j] = gamma[j], fuel[j]
         per_point[7, j], per_point[8, j] = per_search[2, j], per_search[3, j]
     (count, e_grids, e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
      f_strides, f_offsets, f_stack) = engine

@@ -233,13 +233,17 @@ class TrimModel:
 
     def _search(self, nodes: NodeConditions, law: SpeedLaw, scenarios: Scenarios
                 ) -> TwistSearch | bool:
-        """The compiled twist search's inputs for the nodes that choose a twist in a rated
-        law (a climb's, or an idle descent's: the longest glide); True where none chooses,
-        False where the compiled search does not cover them."""
+        """The compiled twist search's inputs for the nodes that choose a twist in a climb's
+        law, an idle descent's (the longest glide) or an acceleration's at a vertical
+        speed, as :meth:`trim_nodes` chooses (an idle deceleration has no objective); True
+        where none chooses, False where the compiled search does not cover them."""
         codes = scenarios.strategy[nodes.scenario]
-        kind = "descent" if law.rating == "IDLE" else "climb"
+        kind = OBJECTIVE_KIND[law.kind]
         chooses = self.has_winglet & (codes != strat.FIXED_CODE)
-        if kind == "descent":
+        if law.rating == "IDLE":
+            if law.kind is not TrimKind.RATED:
+                return True
+            kind = "descent"
             allowed = [strat.CODES[k] for k in DESCENT_STRATEGIES["descent"]]
             chooses &= np.isin(codes, allowed)
         if not chooses.any():
@@ -264,12 +268,15 @@ class TrimModel:
             engine=twist_kernel._Engine.empty().arrays())
 
     def compiled_accel(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
-                       warm_start: FloatArray) -> AccelTrims | None:
+                       warm_start: FloatArray, scenarios: Scenarios | None = None
+                       ) -> AccelTrims | None:
         """What the compiled passes of an acceleration at a vertical speed
         (:mod:`perfbox.flight.compiled_accel`) read to trim ``nodes`` at the twist
         ``twist_deg`` [deg] from the unknowns ``warm_start`` (3, n; NaN where none); None
         where they do not cover them (the numpy kernel, a configuration, an engine or
-        winglet model without compiled lookups)."""
+        winglet model without compiled lookups). With ``scenarios``, the nodes whose
+        strategy chooses a twist get the compiled search's inputs, as
+        :meth:`compiled_trims`."""
         ac = self.aircraft
         rating = getattr(ac.engine, "compiled_rating", None)
         if (law.kind is not TrimKind.ACCEL_VS or law.n1_pct is not None or rating is None
@@ -298,12 +305,20 @@ class TrimModel:
             lo, hi = winglet.twist_range_deg
             offset = np.clip(twist, lo, hi) - winglet.twist_ref_deg  # (the "clip" policy)
             terms_of = winglet.compiled_terms()
+        search = None
+        if scenarios is not None:
+            search = self._search(nodes, law, scenarios)
+            if search is False:
+                return None
+            if isinstance(search, TwistSearch):
+                terms_of = winglet.compiled_terms()
         af = ac.airframe
         return AccelTrims(prepared=kernel.prepare(problem, problem.max_step(), tol=TOLERANCE),
                           rating=found[0], pair=found[1], s_ref_m2=float(af.s_ref_m2),
                           mac_m=float(af.mac_m), engines=int(ac.engine_spec.count),
                           twist=use_twist, winglet=terms_of, offset_deg=offset,
-                          twist_deg=twist, start=np.ascontiguousarray(start))
+                          twist_deg=twist, start=np.ascontiguousarray(start),
+                          search=search if isinstance(search, TwistSearch) else None)
 
     def accel_trimmed(self, nodes: NodeConditions, law: SpeedLaw, twist_deg: FloatArray,
                       x: FloatArray, residual: FloatArray, converged: BoolArray,
@@ -389,8 +404,9 @@ class AccelTrims:
     kernel.Prepared`, its per-point data formed in the passes), the rating's and the
     thrust and fuel-flow tables (:meth:`perfbox.aircraft.engine.EngineModel.
     compiled_rating`), the airframe's S [m^2], c [m] and engine count, the winglet's
-    compiled terms and each node's twist offset [deg] (``twist`` False: the baseline), and
-    the unknowns (3, n) the first pass starts from."""
+    compiled terms and each node's twist offset [deg] (``twist`` False: the baseline), the
+    unknowns (3, n) the first pass starts from, and the twist search's inputs where nodes
+    choose their twist in the passes (None: none)."""
 
     prepared: kernel.Prepared
     rating: tuple[Any, ...]
@@ -403,6 +419,7 @@ class AccelTrims:
     offset_deg: FloatArray
     twist_deg: FloatArray
     start: FloatArray
+    search: TwistSearch | None = None
 
 
 def _trimmed(nodes: NodeConditions, sol: TrimSolution, twist: FloatArray,

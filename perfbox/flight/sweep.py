@@ -262,12 +262,11 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     first_moved = rho = None
-    # a sweep's passes may run compiled, row by row: a climb's from the start (the
-    # strategies choosing their twist in them), an acceleration's once the twist is
-    # settled (from the start where no row has a strategy)
-    choosing = compiled_climb.applies(segment, scenarios, limit is not None)
-    fast = (choosing or compiled_accel.applies(segment, scenarios, limit is not None)
-            ) and hasattr(model, "compiled_trims")
+    # a sweep's passes may run compiled, row by row, from the start (the strategies
+    # choosing their twist in them)
+    choosing = (compiled_climb.applies(segment, scenarios, limit is not None)
+                or compiled_accel.applies(segment, scenarios, limit is not None))
+    fast = choosing and hasattr(model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
         if fast and (passes > TWIST_PASS or (passes == 1 and choosing)
@@ -426,15 +425,17 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
             node_conditions(segment, scenarios, idx[rows[at]], rows[at], s[cut],
                             NodeStates(*(a[cut] for a in (y.t, y.x, y.mass, y.h)))),
             law, twist_deg=twist_at,
-            warm_start=np.full((3, at.size), np.nan) if warm is None else warm[:, at])
+            warm_start=np.full((3, at.size), np.nan) if warm is None else warm[:, at],
+            scenarios=scenarios if passes < TWIST_PASS else None)
         if trims_accel is None:
             return None
 
-        def finish(states: NodeStates, *solved: Any) -> tuple[NodeConditions, TrimmedNodes]:
+        def finish(states: NodeStates, twist_deg: FloatArray, *solved: Any
+                   ) -> tuple[NodeConditions, TrimmedNodes]:
             final = node_conditions(segment, scenarios, idx[rows[at]], rows[at], s[cut],
                                     states)
             return final, model.accel_trimmed(  # type: ignore[attr-defined]
-                final, law, twist_at, *solved)
+                final, law, twist_deg, *solved)
 
         return compiled_accel.run(segment, trims_accel, rows, at, np.flatnonzero(~done), idx,
                                   s, y, start, exempt, first_moved, rho_all, passes, rules,

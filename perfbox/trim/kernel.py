@@ -360,7 +360,8 @@ def newton(problem: Problem, x0: FloatArray, max_step: FloatArray, *, tol: float
     def part(a: int, b: int) -> tuple[Any, ...]:
         return solve(compiled.part_of(x0, a, b), *prepared.args(a, b))
 
-    x, residual, converged, iterations, in_range = compiled.run_joined(part, problem.s.size)
+    x, residual, converged, iterations, in_range, _ = compiled.run_joined(part,
+                                                                       problem.s.size)
     problem.in_range[:] = in_range
     return BatchSolution(x=x, residual=residual, converged=converged, iterations=iterations)
 
@@ -903,10 +904,14 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
     iterations : ndarray of int, shape (n,)
     in_range : ndarray of bool, shape (n,)
         In the tables at the point's last evaluation (its ``x``).
+    jacobian : ndarray, shape (3, 3, n)
+        The Jacobian there (``[i, j]``: of residual i in unknown j), which the twist search
+        of the compiled passes starts from.
     """
     n = x0.shape[1]
     x_out = np.empty((3, n))
     r_out = np.empty((3, n))
+    jac_out = np.empty((3, 3, n))
     converged = np.zeros(n, dtype=np.bool_)
     iterations = np.zeros(n, dtype=np.int64)
     in_range = np.zeros(n, dtype=np.bool_)
@@ -959,7 +964,9 @@ def _newton_points(x0: FloatArray, data: FloatArray, unknown: int, max_step: Flo
         for i in range(3):
             x_out[i, k] = x[i]
             r_out[i, k] = r[i]
+            for j in range(3):
+                jac_out[i, j, k] = jac[i][j]
         converged[k] = done
         iterations[k] = count
         in_range[k] = inside
-    return x_out, r_out, converged, iterations, in_range
+    return x_out, r_out, converged, iterations, in_range, jac_out
