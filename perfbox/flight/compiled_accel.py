@@ -192,7 +192,7 @@ def _compiled() -> Callable[..., Any]:
             "_newton_points": kernel._compiled(),
             "_rated_points": engine_kernel._compiled("_rated_points"),
             "_terms_points": winglet_kernel._terms_points,
-            "_choose": compiled_climb._choose})
+            "_choose": compiled_climb._choose, "_converged": compiled_climb._converged})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -201,7 +201,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _rated_points = _terms_points = _choose = _unbound
+_newton_points = _rated_points = _terms_points = _choose = _converged = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -409,23 +409,9 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             for j in range(first + 1, k):
                 f[0, j] = f[1, j] = f[2, j] = f[3, j] = 0.0
             _integrate_row(s, r, f, start, euler, new)
-            moved = 0.0
-            for j in range(min(nn, first + 1)):
-                if good[j]:
-                    v = abs(new[2, j] - ym[r, j]) / mass_tol + abs(new[3, j] - yh[r, j]) / alt_tol
-                    if v > moved:
-                        moved = v
-            if p == 1:
-                first_moved[r] = moved
-            elif p == 2:
-                rho[r] = moved / first_moved[r] if first_moved[r] > 0.0 else math.inf
-            converged = moved <= 1.0
-            if predictable and p >= 2:
-                c = rho[r]
-                converged = converged or (moved <= predicted_stop and c <= max_contraction
-                                          and moved * c / (1.0 - c) <= 1.0)
-            if p < twist_pass and not chosen:
-                converged = False  # (the strategy has yet to choose)
+            converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
+                                   rho, mass_tol, alt_tol, predictable, predicted_stop,
+                                   max_contraction, p < twist_pass and not chosen)
             for j in range(nn):
                 q = a + j
                 out_twist[q] = row_twist[j]

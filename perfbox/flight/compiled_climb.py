@@ -361,23 +361,9 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             for j in range(first + 1, k):
                 f[0, j] = f[1, j] = f[2, j] = f[3, j] = 0.0
             _integrate_row(s, r, f, start, euler, new)
-            moved = 0.0
-            for j in range(min(nn, first + 1)):
-                if good[j]:
-                    v = abs(new[2, j] - ym[r, j]) / mass_tol + abs(new[3, j] - yh[r, j]) / alt_tol
-                    if v > moved:
-                        moved = v
-            if p == 1:
-                first_moved[r] = moved
-            elif p == 2:
-                rho[r] = moved / first_moved[r] if first_moved[r] > 0.0 else math.inf
-            converged = moved <= 1.0
-            if predictable and p >= 2:
-                c = rho[r]
-                converged = converged or (moved <= predicted_stop and c <= max_contraction
-                                          and moved * c / (1.0 - c) <= 1.0)
-            if p < twist_pass and not chosen:
-                converged = False  # (the strategy has yet to choose)
+            converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
+                                   rho, mass_tol, alt_tol, predictable, predicted_stop,
+                                   max_contraction, p < twist_pass and not chosen)
             for j in range(nn):
                 q = a + j
                 out_twist[q] = row_twist[j]
@@ -428,6 +414,35 @@ def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
                           fit_alpha_hi, grid, stencils, kind, per_point, count, e_grids,
                           e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
                           f_strides, f_offsets, f_stack)
+
+
+@_per_row
+def _converged(new: FloatArray, ym: FloatArray, yh: FloatArray, r: int, used: int,
+               good: BoolArray, p: int, first_moved: FloatArray, rho: FloatArray,
+               mass_tol: float, alt_tol: float, predictable: bool, predicted_stop: float,
+               max_contraction: float, choosing: bool) -> bool:
+    """Whether row ``r`` has converged after its pass ``p``: the sweep's test
+    (:func:`perfbox.flight.sweep._picard`) on the largest change of the mass and altitude
+    of its first ``used`` nodes where ``good``, from ``ym``, ``yh`` to ``new`` (rows 2, 3),
+    or on its prediction from the contraction ``rho`` (measured here by the first two
+    passes, with ``first_moved``); never while the strategy has yet to choose
+    (``choosing``)."""
+    moved = 0.0
+    for j in range(used):
+        if good[j]:
+            v = abs(new[2, j] - ym[r, j]) / mass_tol + abs(new[3, j] - yh[r, j]) / alt_tol
+            if v > moved:
+                moved = v
+    if p == 1:
+        first_moved[r] = moved
+    elif p == 2:
+        rho[r] = moved / first_moved[r] if first_moved[r] > 0.0 else math.inf
+    converged = moved <= 1.0
+    if predictable and p >= 2:
+        c = rho[r]
+        converged = converged or (moved <= predicted_stop and c <= max_contraction
+                                  and moved * c / (1.0 - c) <= 1.0)
+    return converged and not choosing
 
 
 @_per_row
