@@ -192,7 +192,8 @@ def _compiled() -> Callable[..., Any]:
             "_newton_points": kernel._compiled(),
             "_rated_points": engine_kernel._compiled("_rated_points"),
             "_terms_points": winglet_kernel._terms_points,
-            "_choose": compiled_climb._choose, "_converged": compiled_climb._converged})
+            "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
+            "_commit": compiled_climb._commit})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -201,7 +202,8 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _rated_points = _terms_points = _choose = _converged = _unbound
+_newton_points = _rated_points = _terms_points = _unbound
+_choose = _converged = _commit = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -412,20 +414,8 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)
-            for j in range(nn):
-                q = a + j
-                out_twist[q] = row_twist[j]
-                state_at[0, q], state_at[1, q] = yt[r, j], yx[r, j]
-                state_at[2, q], state_at[3, q] = ym[r, j], yh[r, j]
-                out_conv[q] = cv[j]
-                out_iter[q] = it[j]
-                out_inside[q] = ins[j]
-                for u in range(3):
-                    out_x[u, q] = xs[u, j]
-                    out_r[u, q] = rs[u, j]
-                    warm[u, q] = xs[u, j]
-            for j in range(k):
-                yt[r, j], yx[r, j], ym[r, j], yh[r, j] = new[0, j], new[1, j], new[2, j], new[3, j]
+            _commit(a, nn, r, xs, rs, cv, it, ins, row_twist, new, yt, yx, ym, yh, warm, out_x,
+                    out_r, out_conv, out_iter, out_inside, state_at, out_twist)
             done_passes[i] = p
             if converged:
                 state[i] = 1

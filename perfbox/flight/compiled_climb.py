@@ -173,8 +173,8 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     out_conv = np.zeros(n, dtype=bool)
     out_iter = np.zeros(n, dtype=np.int64)
     out_inside = np.zeros(n, dtype=bool)
-    mass_at = np.ascontiguousarray(y.mass[rows[at], _cols(offsets)])
-    dist_at = np.ascontiguousarray(y.x[rows[at], _cols(offsets)])
+    cols = _cols(offsets)
+    state_at = np.stack([a[rows[at], cols] for a in (y.t, y.x, y.mass, y.h)])
     state = np.zeros(scenario_rows.size, dtype=np.int64)
     done_passes = np.full(scenario_rows.size, passes, dtype=np.int64)
     sweep = _compiled()
@@ -203,7 +203,7 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
               rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
               rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
               choose_row, per_search, rules.twist_pass, constants, engine,
-              out_x, out_r, out_conv, out_iter, out_inside, mass_at, dist_at, out_twist, state,
+              out_x, out_r, out_conv, out_iter, out_inside, state_at, out_twist, state,
               done_passes)
 
     # the threads' parts of the nodes, each cut at the start of a row
@@ -212,7 +212,7 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     moved = done_passes > passes
     if not moved.any():
         return None
-    final = nodes.with_mass(mass_at, dist_at, None, None)
+    final = nodes.with_mass(state_at[2], state_at[1], None, None)
     trimmed = trimmed_at(trims, final, out_x, out_r, out_conv, out_iter, out_inside,
                          out_twist)
     return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=state,
@@ -264,8 +264,8 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 choose_row: BoolArray, per_search: FloatArray, twist_pass: int,
                 search: tuple[Any, ...] | None, engine: tuple[Any, ...] | None,
                 out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
-                out_iter: npt.NDArray[np.int64], out_inside: BoolArray, mass_at: FloatArray,
-                dist_at: FloatArray, out_twist: FloatArray, state: npt.NDArray[np.int64],
+                out_iter: npt.NDArray[np.int64], out_inside: BoolArray, state_at: FloatArray,
+                out_twist: FloatArray, state: npt.NDArray[np.int64],
                 done_passes: npt.NDArray[np.int64]) -> None:
     """The passes of the rows ``order[first_row:stop_row]`` (see :func:`run`); the nodes of
     ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]`` (its columns from 0).
@@ -364,20 +364,8 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)
-            for j in range(nn):
-                q = a + j
-                out_twist[q] = row_twist[j]
-                mass_at[q] = ym[r, j]
-                dist_at[q] = yx[r, j]
-                out_conv[q] = cv[j]
-                out_iter[q] = it[j]
-                out_inside[q] = ins[j]
-                for u in range(3):
-                    out_x[u, q] = xs[u, j]
-                    out_r[u, q] = rs[u, j]
-                    warm[u, q] = xs[u, j]
-            for j in range(k):
-                yt[r, j], yx[r, j], ym[r, j], yh[r, j] = new[0, j], new[1, j], new[2, j], new[3, j]
+            _commit(a, nn, r, xs, rs, cv, it, ins, row_twist, new, yt, yx, ym, yh, warm, out_x,
+                    out_r, out_conv, out_iter, out_inside, state_at, out_twist)
             done_passes[i] = p
             if converged:
                 state[i] = 1
@@ -414,6 +402,33 @@ def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
                           fit_alpha_hi, grid, stencils, kind, per_point, count, e_grids,
                           e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
                           f_strides, f_offsets, f_stack)
+
+
+@_per_row
+def _commit(a: int, nn: int, r: int, xs: FloatArray, rs: FloatArray, cv: BoolArray,
+            it: npt.NDArray[np.int64], ins: BoolArray, twist: FloatArray, new: FloatArray,
+            yt: FloatArray, yx: FloatArray, ym: FloatArray, yh: FloatArray, warm: FloatArray,
+            out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
+            out_iter: npt.NDArray[np.int64], out_inside: BoolArray, state_at: FloatArray,
+            out_twist: FloatArray) -> None:
+    """Row ``r``'s pass done: its ``nn`` nodes' trims (the flat nodes from ``a``), twists and
+    states (t, x, m, h) at which they were trimmed into the outputs, the unknowns into the
+    next pass's start ``warm``, and the row's integrated states ``new`` (4, K) into its
+    states."""
+    for j in range(nn):
+        q = a + j
+        out_twist[q] = twist[j]
+        state_at[0, q], state_at[1, q] = yt[r, j], yx[r, j]
+        state_at[2, q], state_at[3, q] = ym[r, j], yh[r, j]
+        out_conv[q] = cv[j]
+        out_iter[q] = it[j]
+        out_inside[q] = ins[j]
+        for u in range(3):
+            out_x[u, q] = xs[u, j]
+            out_r[u, q] = rs[u, j]
+            warm[u, q] = xs[u, j]
+    for j in range(new.shape[1]):
+        yt[r, j], yx[r, j], ym[r, j], yh[r, j] = new[0, j], new[1, j], new[2, j], new[3, j]
 
 
 @_per_row
