@@ -402,9 +402,11 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
                      exempt: BoolArray | None, first_moved: FloatArray,
                      rho: FloatArray | None, passes: int, max_passes: int, euler: bool,
                      predictable: bool) -> compiled_climb.Passes | None:
-    """The passes of a climb's unconverged rows compiled (:mod:`perfbox.flight.compiled_climb`),
-    after ``passes`` numpy passes (0: from the start; the rows' nodes then at the start's
-    masses, from ``warm``, the given Newton starts, or the trims' own); None where they do
+    """The passes of a sweep's unconverged rows compiled: a climb's or an idle descent's
+    (:mod:`perfbox.flight.compiled_climb`), an acceleration's
+    (:mod:`perfbox.flight.compiled_accel`), after ``passes`` numpy passes (0: from the
+    start, the rows' nodes at the start's masses, from ``warm``, the given Newton starts,
+    or the trims' own; the strategies then choose their twist in them); None where they do
     not apply (the rows then go on in numpy passes). ``first_moved`` and ``y`` are
     updated in place; the result's ``rho`` is the contraction of every row."""
     at = np.flatnonzero(~done[rows])
