@@ -141,7 +141,7 @@ class TrimModel:
         ref = self.reference_twist_deg
         twist = np.full(n, ref) if twist_deg is None else np.asarray(twist_deg, dtype=float)
         # at the reference twist the winglet correction is exactly zero: skip it
-        use_twist = self.has_winglet and bool(np.any(twist != ref))
+        use_twist = self._flies_twist(twist)
         c = nodes.condition
         # a later Picard pass of a climb or level flight only moves the masses: the sweep
         # hands back what this model made then (see NodeConditions.with_mass)
@@ -205,9 +205,8 @@ class TrimModel:
             reuse = Reuse(assemble(self.aircraft, nodes.condition, law))
         if reuse.inputs.fuel_flow is None or reuse.inputs.unknown is not Unknown.GAMMA:
             return None
-        ref = self.reference_twist_deg
         twist = np.asarray(twist_deg, dtype=float)
-        use_twist = self.has_winglet and bool(np.any(twist != ref))
+        use_twist = self._flies_twist(twist)
         terms = None
         if use_twist:
             terms = (reuse.twist_terms if reuse.same_twist(twist)
@@ -216,9 +215,7 @@ class TrimModel:
         problem = Problem(self.aircraft, inputs, terms)
         if not kernel.applies(problem):
             return None
-        start = np.asarray(warm_start, dtype=float)
-        if not np.isfinite(start).all():  # (as solve_trim starts)
-            start = np.where(np.isfinite(start), start, problem.initial_guess())
+        start = problem.start(warm_start)  # (as solve_trim starts)
         search = None
         if scenarios is not None:
             search = self._search(nodes, law, scenarios)
@@ -284,7 +281,7 @@ class TrimModel:
             return None
         found = rating(law.rating)
         twist = np.asarray(twist_deg, dtype=float)
-        use_twist = self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
+        use_twist = self._flies_twist(twist)
         winglet = ac.aero.winglet
         if found is None or (use_twist and not hasattr(winglet, "compiled_terms")):
             return None
@@ -295,9 +292,7 @@ class TrimModel:
         problem = Problem(ac, base.with_twist(twist if use_twist else None), terms)
         if base.config is not None or not kernel.applies(problem):
             return None
-        start = np.asarray(warm_start, dtype=float)
-        if not np.isfinite(start).all():  # (as solve_trim starts)
-            start = np.where(np.isfinite(start), start, problem.initial_guess())
+        start = problem.start(warm_start)  # (as solve_trim starts)
         offset = np.zeros(nodes.size)
         terms_of: tuple[FloatArray, int, int, float, float] = (np.zeros((1, 1)), 1, 0, 0.0,
                                                                 1.0)
@@ -327,7 +322,7 @@ class TrimModel:
         acceleration solved at ``nodes`` (as :meth:`trim_nodes` returns them)."""
         ac = self.aircraft
         twist = np.asarray(twist_deg, dtype=float)
-        use_twist = self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
+        use_twist = self._flies_twist(twist)
         base = assemble(ac, nodes.condition, law)
         terms = self._twist_terms(nodes.condition.mach, twist) if use_twist else None
         sol = solution(ac, base.with_twist(twist if use_twist else None), x, residual,
@@ -347,12 +342,17 @@ class TrimModel:
         inputs = replace(trims.inputs, mass=mass)
         twist = trims.twist_deg if twist_deg is None else twist_deg
         if not np.array_equal(twist, trims.twist_deg):  # (chosen in the compiled passes)
-            use_twist = bool(np.any(twist != self.reference_twist_deg))
+            use_twist = self._flies_twist(twist)
             terms = self._twist_terms(nodes.condition.mach, twist) if use_twist else None
             inputs = reuse.inputs.with_twist(twist if use_twist else None)
             reuse = Reuse(reuse.inputs, None if terms is None else twist, terms)
         sol = solution(self.aircraft, inputs, x, residual, converged, iterations, in_range)
         return _trimmed(nodes, sol, twist, sol.speedbrake_deg, sol.below_idle, reuse)
+
+    def _flies_twist(self, twist: FloatArray) -> bool:
+        """Whether trims at the twists ``twist`` [deg] need the winglet correction (at the
+        reference twist it is exactly zero)."""
+        return self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
 
     def _twist_terms(self, mach: FloatArray, twist: FloatArray) -> Any:
         """The winglet correction's α-independent terms at these Mach numbers and twists

@@ -432,13 +432,7 @@ def solve_trim(
     """
     method = Method(method)
     problem = Problem(aircraft, inputs, twist_terms)
-    if x0 is None:
-        x0 = problem.initial_guess()
-    else:
-        x0 = np.asarray(x0, dtype=float)
-        if not np.isfinite(x0).all():
-            x0 = np.where(np.isfinite(x0), x0, problem.initial_guess())
-    x, residual, converged, iterations = _newton(problem, x0, method, fallback)
+    x, residual, converged, iterations = _newton(problem, problem.start(x0), method, fallback)
     return solution(aircraft, inputs, x, residual, converged, iterations,
                     problem.in_range.copy())
 

@@ -304,6 +304,16 @@ class Problem:
     def fun(self, x: FloatArray, idx: npt.NDArray[np.intp]) -> FloatArray:
         return self.evaluate(x, idx, jacobian=False)[0]
 
+    def start(self, x0: FloatArray | None) -> FloatArray:
+        """The Newton start: ``x0`` (3, n), its non-finite entries (all, when None) the
+        built-in estimate :meth:`initial_guess`."""
+        if x0 is None:
+            return self.initial_guess()
+        x0 = np.asarray(x0, dtype=float)
+        if np.isfinite(x0).all():
+            return x0
+        return np.where(np.isfinite(x0), x0, self.initial_guess())
+
     def initial_guess(self) -> FloatArray:
         s = self.s
         n = s.size
