@@ -44,7 +44,7 @@ from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.atmosphere import constants as atc
 from perfbox.atmosphere import kernels as atk
 from perfbox.flight import compiled_climb
-from perfbox.flight.compiled_climb import Passes, Rules, _cols
+from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
 from perfbox.flight.model import AccelTrims
 from perfbox.flight.segments import Accel, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -110,10 +110,7 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
     the nodes' final states (a :class:`NodeStates` of flat arrays) and twists [deg].
     """
     n = at.size
-    m = s.shape[0]
-    counts = np.bincount(rows[at], minlength=m)[scenario_rows]
-    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
-    cols = _cols(offsets)
+    offsets, cols = _layout(rows, at, scenario_rows, s.shape[0])
     law = segment.law(rows[at])
     sc = scen[rows[at]]
     per_node = np.stack([
@@ -123,31 +120,13 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
         scenarios.wind_cross_kt[sc]]).astype(float)
     p = trims.prepared
     x0 = trims.start.copy()
-    out_x, out_r = x0.copy(), np.zeros((3, n))
-    out_conv = np.zeros(n, dtype=bool)
-    out_iter = np.zeros(n, dtype=np.int64)
-    out_inside = np.zeros(n, dtype=bool)
-    state_at = np.stack([a[rows[at], cols] for a in (y.t, y.x, y.mass, y.h)])
-    state = np.zeros(scenario_rows.size, dtype=np.int64)
-    done_passes = np.full(scenario_rows.size, passes, dtype=np.int64)
+    out = _outputs(x0, y, rows[at], cols, trims.twist_deg, passes, scenario_rows.size)
     arrays = (y.t, y.x, y.mass, y.h)
-    for a in arrays:
-        assert a.flags.c_contiguous and a.flags.writeable
     sweep = _compiled()
     horner, n_twist, p_alpha, mach_lo, mach_hi = trims.winglet
     ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])
     offset = np.ascontiguousarray(trims.offset_deg, dtype=float)
-
-    out_twist = np.array(trims.twist_deg, dtype=float)
-    search = trims.search
-    if search is None:
-        choose_row = np.zeros(scenario_rows.size, dtype=bool)
-        per_search = np.zeros((2, n))
-        constants = engine = None  # (the kernel's variant without the twist choice)
-    else:
-        choose_row = np.ascontiguousarray(search.chooses[offsets[:-1]])
-        per_search = np.stack([search.code, search.cost_index_kg_s]).astype(float)
-        constants, engine = search.constants, search.engine
+    choose_row, per_search, constants, engine = _search_args(trims.search, offsets, n)
 
     def part(first_row: int, stop_row: int) -> None:
         sweep(first_row, stop_row, scenario_rows, offsets, s, *arrays, start, x0, per_node,
@@ -159,18 +138,15 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
               first_moved, rho, passes, rules.max_passes, rules.mass_tolerance_kg,
               rules.altitude_tolerance_m, rules.predicted_stop, rules.max_contraction,
               rules.predictable, rules.euler, choose_row, per_search, rules.twist_pass,
-              constants, engine, out_x, out_r, out_conv, out_iter, out_inside, state_at,
-              out_twist, state, done_passes)
+              constants, engine, *out)
 
-    # the threads' parts of the nodes, each cut at the start of a row
-    compiled.run_split(lambda i, j: part(int(offsets.searchsorted(i)),
-                                         int(offsets.searchsorted(j))), n)
-    if not (done_passes > passes).any():
+    _run_rows(part, offsets, n)
+    if not (out.passes > passes).any():
         return None
-    nodes, trimmed = finish(NodeStates(*state_at), out_twist, out_x, out_r, out_conv,
-                            out_iter, out_inside)
-    return Passes(rows=scenario_rows, at=at, nodes=nodes, trimmed=trimmed, state=state,
-                  passes=done_passes, rho=rho)
+    nodes, trimmed = finish(NodeStates(*out.state_at), out.twist, out.x, out.residual,
+                            out.converged, out.iterations, out.in_range)
+    return Passes(rows=scenario_rows, at=at, nodes=nodes, trimmed=trimmed, state=out.state,
+                  passes=out.passes, rho=rho)
 
 
 _per_row = compiled.PerPoint()

@@ -37,14 +37,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.aircraft.winglet import kernel as winglet_kernel
-from perfbox.flight.model import CompiledTrims
+from perfbox.flight.model import CompiledTrims, TwistSearch
 from perfbox.flight.segments import Climb, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.tables import compiled
@@ -156,9 +156,7 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
         holds the unknowns the next pass starts from (where a row was handed back before
         its first compiled pass, those it was given).
     """
-    m = s.shape[0]
-    counts = np.bincount(rows[at], minlength=m)[scenario_rows]
-    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    offsets, cols = _layout(rows, at, scenario_rows, s.shape[0])
     c = nodes.condition
     n = at.size
     ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
@@ -169,29 +167,11 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])
     p = trims.prepared
     x0 = trims.start.copy()
-    out_x, out_r = x0.copy(), np.zeros((3, n))
-    out_conv = np.zeros(n, dtype=bool)
-    out_iter = np.zeros(n, dtype=np.int64)
-    out_inside = np.zeros(n, dtype=bool)
-    cols = _cols(offsets)
-    state_at = np.stack([a[rows[at], cols] for a in (y.t, y.x, y.mass, y.h)])
-    state = np.zeros(scenario_rows.size, dtype=np.int64)
-    done_passes = np.full(scenario_rows.size, passes, dtype=np.int64)
+    out = _outputs(x0, y, rows[at], cols, trims.twist_deg, passes, scenario_rows.size)
     sweep = _compiled()
     arrays = (y.t, y.x, y.mass, y.h)
-    for a in arrays:
-        assert a.flags.c_contiguous and a.flags.writeable
-    out_twist = np.array(trims.twist_deg, dtype=float)
-    search = trims.search
-    if search is None:  # (the kernel's variant without the twist choice)
-        choose_row = np.zeros(scenario_rows.size, dtype=bool)
-        per_search = np.zeros((4, n))
-        constants = engine = None
-    else:
-        choose_row = np.ascontiguousarray(search.chooses[offsets[:-1]])
-        per_search = np.stack([search.code, search.cost_index_kg_s, c.altitude,
-                               np.broadcast_to(c.isa_dev, (n,))]).astype(float)
-        constants, engine = search.constants, search.engine
+    choose_row, per_search, constants, engine = _search_args(trims.search, offsets, n,
+                                                             c.altitude, c.isa_dev)
 
     def part(first_row: int, stop_row: int) -> None:
         sweep(first_row, stop_row, scenario_rows, offsets, s, *arrays, start, x0, p.data, dvdt,
@@ -202,21 +182,79 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
               first_moved, rho, passes,
               rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
               rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
-              choose_row, per_search, rules.twist_pass, constants, engine,
-              out_x, out_r, out_conv, out_iter, out_inside, state_at, out_twist, state,
-              done_passes)
+              choose_row, per_search, rules.twist_pass, constants, engine, *out)
 
-    # the threads' parts of the nodes, each cut at the start of a row
+    _run_rows(part, offsets, n)
+    if not (out.passes > passes).any():
+        return None
+    final = nodes.with_mass(out.state_at[2], out.state_at[1], None, None)
+    trimmed = trimmed_at(trims, final, out.x, out.residual, out.converged, out.iterations,
+                         out.in_range, out.twist)
+    return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=out.state,
+                  passes=out.passes, rho=rho)
+
+
+class Outputs(NamedTuple):
+    """What a compiled call of the passes fills, in the kernels' order: each node's
+    unknowns, residuals, convergence, iterations and range flag at its last pass, its
+    state (t, x, m, h) there (4, n) and twist [deg]; each row's state (:data:`CONVERGED`
+    ...) and its passes."""
+
+    x: FloatArray
+    residual: FloatArray
+    converged: BoolArray
+    iterations: npt.NDArray[np.int64]
+    in_range: BoolArray
+    state_at: FloatArray
+    twist: FloatArray
+    state: npt.NDArray[np.int64]
+    passes: npt.NDArray[np.int64]
+
+
+def _layout(rows: IntArray, at: IntArray, scenario_rows: IntArray, m: int
+            ) -> tuple[IntArray, IntArray]:
+    """Where each of the rows ``scenario_rows`` (of ``m``) starts among the flat nodes
+    ``at`` (offsets, one more than the rows), and each node's column."""
+    counts = np.bincount(rows[at], minlength=m)[scenario_rows]
+    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    return offsets, _cols(offsets)
+
+
+def _outputs(x0: FloatArray, y: NodeStates, node_rows: IntArray, cols: IntArray,
+             twist_deg: FloatArray, passes: int, m: int) -> Outputs:
+    """The outputs of a call of ``m`` rows whose nodes start from ``x0`` (3, n) at the states
+    ``y`` (the rows ``node_rows``, columns ``cols``) and twists, after ``passes`` passes;
+    ``y``'s arrays, which the call updates in place, checked writable and C-contiguous."""
+    for a in (y.t, y.x, y.mass, y.h):
+        assert a.flags.c_contiguous and a.flags.writeable
+    n = x0.shape[1]
+    return Outputs(x=x0.copy(), residual=np.zeros((3, n)), converged=np.zeros(n, dtype=bool),
+                   iterations=np.zeros(n, dtype=np.int64), in_range=np.zeros(n, dtype=bool),
+                   state_at=np.stack([a[node_rows, cols] for a in (y.t, y.x, y.mass, y.h)]),
+                   twist=np.array(twist_deg, dtype=float),
+                   state=np.zeros(m, dtype=np.int64),
+                   passes=np.full(m, passes, dtype=np.int64))
+
+
+def _search_args(search: TwistSearch | None, offsets: IntArray, n: int, *more: Any
+                 ) -> tuple[BoolArray, FloatArray, Any, Any]:
+    """The twist choice's arguments of a call: which rows choose, each node's strategy
+    code, cost index [kg/s] and ``more`` rows, the search's constants and engine tables
+    (None, None: the kernel's variant without the choice)."""
+    rows = offsets.size - 1
+    if search is None:
+        return np.zeros(rows, dtype=bool), np.zeros((2 + len(more), n)), None, None
+    per_node = np.stack([search.code, search.cost_index_kg_s,
+                         *(np.broadcast_to(a, (n,)) for a in more)]).astype(float)
+    return (np.ascontiguousarray(search.chooses[offsets[:-1]]), per_node, search.constants,
+            search.engine)
+
+
+def _run_rows(part: Callable[[int, int], None], offsets: IntArray, n: int) -> None:
+    """``part(first_row, stop_row)`` over the threads' parts of the ``n`` nodes
+    (:func:`perfbox.tables.compiled.run_split`), each cut at the start of a row."""
     compiled.run_split(lambda i, j: part(int(offsets.searchsorted(i)),
                                          int(offsets.searchsorted(j))), n)
-    moved = done_passes > passes
-    if not moved.any():
-        return None
-    final = nodes.with_mass(state_at[2], state_at[1], None, None)
-    trimmed = trimmed_at(trims, final, out_x, out_r, out_conv, out_iter, out_inside,
-                         out_twist)
-    return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=state,
-                  passes=done_passes, rho=rho)
 
 
 def _cols(offsets: IntArray) -> IntArray:
