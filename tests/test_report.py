@@ -215,7 +215,9 @@ def test_bar_figure_heights_are_the_differences():
     metrics = metrics_for("climb", ["fixed", "a"])
     fig = figures.delta_bars_figure(results, metrics, ["a"], reference="fixed",
                                    all_strategies=["fixed", "a"], max_scenarios=10)
-    heights = [p.get_height() for p in fig.axes[0].patches]
+    (bars,) = fig.axes[0].collections  # one collection: a polygon from 0 per bar
+    heights = [path.vertices[1, 1] for path in bars.get_paths()]
+    assert all(path.vertices[0, 1] == 0.0 for path in bars.get_paths())
     expected = results.loc[results["strategy"] == "a", "delta_time_pct"].to_numpy()[:10]
     np.testing.assert_allclose(heights, expected, rtol=1e-15)
     assert "first 10 of 12" in fig.get_suptitle()

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -157,6 +158,24 @@ def trajectories_figure(histories: pd.DataFrame, strategies: Sequence[str], *,
     return place_axes(fig)
 
 
+def bars(ax: Axes, x: npt.NDArray[np.float64], heights: npt.NDArray[np.float64],
+         width: float, color: str) -> PolyCollection:
+    """Vertical bars of ``heights`` from 0, centred on ``x``, ``width`` wide (data units):
+    one collection, not a patch per bar (as fast to lay out and draw for a hundred bars as
+    for one); a bar of no finite height is not drawn. The vertical scale keeps 0 as an edge
+    (as :meth:`~matplotlib.axes.Axes.bar`'s does)."""
+    ok = np.isfinite(x) & np.isfinite(heights)
+    x0, x1, h = x[ok] - 0.5 * width, x[ok] + 0.5 * width, heights[ok]
+    zero = np.zeros_like(h)
+    corners = np.stack((np.stack((x0, zero), -1), np.stack((x0, h), -1),
+                        np.stack((x1, h), -1), np.stack((x1, zero), -1)), axis=1)
+    collection = PolyCollection(corners, facecolors=color, edgecolors="none")
+    collection.sticky_edges.y.append(0.0)
+    ax.add_collection(collection, autolim=True)
+    ax.autoscale_view()
+    return collection
+
+
 def delta_bars_figure(results: pd.DataFrame, metrics: Sequence[Metric],
                       strategies: Sequence[str], *, reference: str, all_strategies:
                       Sequence[str], max_scenarios: int = 100, percent: bool = True,
@@ -185,7 +204,7 @@ def delta_bars_figure(results: pd.DataFrame, metrics: Sequence[Metric],
             if degenerate(values):
                 _no_difference(ax, f"{metric.label}, {strategy}", values)
                 continue
-            ax.bar(shown, values, width=0.8, color=colors[strategy])
+            bars(ax, shown.astype(float), values, 0.8, colors[strategy])
             mean = float(np.nanmean(values))
             ax.axhline(mean, color="k", linewidth=0.8, linestyle="--",
                        label=f"mean {mean:.3g} {unit}")
