@@ -153,6 +153,9 @@ def real_column(name: str, values: Any) -> tuple[FloatArray, npt.NDArray[np.bool
         floats = np.asarray(values, dtype=float)
         return floats, ~np.isnan(floats), np.full(floats.size, "", dtype=object)
     cells = list(values)
+    if all(type(v) is float for v in cells):  # (checked floats, as a FlightProfile holds)
+        floats = np.array(cells, dtype=float)
+        return floats, ~np.isnan(floats), np.full(floats.size, "", dtype=object)
     parsed = [coerce.real_element(v) for v in cells]
     floats = np.array([v for v, _ in parsed], dtype=float)
     messages = np.array([f"{name} {why}" if why else "" for _, why in parsed], dtype=object)
@@ -205,10 +208,10 @@ def profile_arrays(profiles: Sequence[FlightProfile] | pd.DataFrame) -> dict[str
 def flag_rows(messages: npt.NDArray[np.object_], bad: npt.NDArray[np.bool_], text: Any) -> None:
     """Give the rows ``bad`` that have no message yet the message ``text``: one for all,
     one per row, or a function of the rows' mask that makes theirs (:func:`_fmt`)."""
-    if not np.any(bad):
+    if not np.count_nonzero(bad):  # (np.any's dispatch costs more than the test)
         return
     fill = bad & (messages == "")
-    if np.any(fill):
+    if np.count_nonzero(fill):
         if callable(text):
             messages[fill] = text(fill)
             return

@@ -352,7 +352,7 @@ class TrimModel:
     def _flies_twist(self, twist: FloatArray) -> bool:
         """Whether trims at the twists ``twist`` [deg] need the winglet correction (at the
         reference twist it is exactly zero)."""
-        return self.has_winglet and bool(np.any(twist != self.reference_twist_deg))
+        return self.has_winglet and bool(np.count_nonzero(twist != self.reference_twist_deg))
 
     def _twist_terms(self, mach: FloatArray, twist: FloatArray) -> Any:
         """The winglet correction's α-independent terms at these Mach numbers and twists

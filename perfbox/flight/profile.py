@@ -38,6 +38,7 @@ interpolated data.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
@@ -400,12 +401,12 @@ def fly(
     else:
         row["cost_index_kg_min"] = 0.0 if cost_index_kg_min is None else coerce.real_scalar(
             "cost_index_kg_min", cost_index_kg_min)
-    frame = pd.DataFrame([row])
-    frame["step_climbs"] = pd.Series([profile.step_climbs], dtype=object)
+    row["step_climbs"] = profile.step_climbs
+    frame = _one_row(row)
     steps = step_options(integrator, climb_step_ft, accel_step_s, cruise_step_nmi, residual_roc_fpm)
     frame, wind_model = prepare_scenarios(frame, route, wind)
     # the profile columns as prepare_scenarios leaves them: a route sets the distance
-    flown = profile if route is None else replace(profile, total_distance_km=route.length_km)
+    flown = profile if route is None else _with_distance(profile, route.length_km)
     checked = input_errors(model, frame, [flown])
     _destination(checked[0], checked[2], route, _descent_flag(descent), model.aircraft is None)
     if checked[2][0]:
@@ -419,6 +420,25 @@ def fly(
                  _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
     return FlightResult(history=histories[0], summary=summary, profile=profile,
                         waypoints=waypoints)
+
+
+def _one_row(row: dict[str, Any]) -> pd.DataFrame:
+    """The one-row scenario frame of ``row``: a float column per float, an object column
+    for anything else (as ``pd.DataFrame([row])`` makes it, from arrays: faster)."""
+    columns = {}
+    for name, value in row.items():
+        column = np.empty(1, dtype=float if type(value) is float else object)
+        column[0] = value
+        columns[name] = column
+    return pd.DataFrame(columns)
+
+
+def _with_distance(profile: FlightProfile, total_distance_km: float) -> FlightProfile:
+    """``profile`` with another ``total_distance_km`` [km], not checked again on the way
+    (:func:`input_errors` checks every field of the arrays made of it)."""
+    out = copy.copy(profile)
+    object.__setattr__(out, "total_distance_km", float(total_distance_km))
+    return out
 
 
 def _twist_limits(s: dict[str, Any]) -> dict[str, Any]:

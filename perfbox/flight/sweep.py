@@ -237,8 +237,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     valid = np.arange(k)[None, :] <= last[:, None]
     rows, cols = np.nonzero(valid)
     exempt = None if on_event is None else on_event[rows] & (cols == last[rows])
-    full = np.broadcast_to
-    y = NodeStates(*(np.array(full(a[:, None], (m, k))) for a in (y0.t, y0.x, y0.mass, y0.h)))
+    y = NodeStates(*(np.repeat(a[:, None], k, axis=1) for a in (y0.t, y0.x, y0.mass, y0.h)))
     if isinstance(segment, Climb):
         y = replace(y, h=s.copy())
     elif isinstance(segment, Level):
