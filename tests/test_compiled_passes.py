@@ -1,4 +1,5 @@
-"""Compiled Picard passes (perfbox.flight.compiled_climb, compiled_accel) against the numpy passes.
+"""Compiled Picard passes (perfbox.flight.compiled_climb, compiled_accel, compiled_level) against
+the numpy passes.
 
 The reference is the same flight with the compiled passes switched off (every pass a numpy
 pass of perfbox.flight.sweep, with the same compiled trim solver and twist search). The
@@ -23,14 +24,15 @@ import pandas as pd
 import pytest
 
 import perfbox
-from perfbox.flight import compiled_accel, compiled_climb, sweep
+from perfbox.flight import compiled_accel, compiled_climb, compiled_level, sweep
 from perfbox.flight.route import builtin_route
-from perfbox.flight.segments import Climb
+from perfbox.flight.segments import Climb, Level
 from perfbox.flight.state import Scenarios
 from perfbox.tables import compiled
 
 pytestmark = pytest.mark.usefixtures("kernel_choice")
 
+KERNELS = (compiled_climb, compiled_accel, compiled_level)
 RTOL = 1e-7  # see the module docstring
 ATOL = 1e-9
 
@@ -75,7 +77,7 @@ def _fly(ac: Any, monkeypatch: pytest.MonkeyPatch, *, compiled_passes: bool, **k
 
     with monkeypatch.context() as m:
         m.setattr(sweep, "_picard", counted_picard)
-        for module in (compiled_climb, compiled_accel):
+        for module in KERNELS:
             m.setattr(module, "run", counted(module.run))
             if not compiled_passes:
                 m.setattr(module, "applies", lambda *args: False)
@@ -91,14 +93,15 @@ def _agree(ref: Any, fast: Any) -> None:
     pd.testing.assert_frame_equal(hist, hist_ref, check_exact=False, rtol=RTOL, atol=ATOL)
 
 
-@pytest.mark.parametrize("kw", [{}, {"strategy": "min_time"}, {"integrator": "euler"}],
-                         ids=["fixed", "min_time", "euler"])
+@pytest.mark.parametrize("kw", [{}, {"strategy": "min_time"}, {"strategy": "min_fuel"},
+                                {"integrator": "euler"}],
+                         ids=["fixed", "min_time", "min_fuel", "euler"])
 def test_compiled_passes_equal_the_numpy_passes(ac: Any, monkeypatch: pytest.MonkeyPatch,
                                                 kw: dict[str, Any]) -> None:
     ref = _fly(ac, monkeypatch, compiled_passes=False, **kw)
     fast = _fly(ac, monkeypatch, compiled_passes=True, **kw)
-    # (the three climbs and the acceleration at 10,000 ft ran compiled passes)
-    assert ref[3] == 0 and fast[3] >= 4
+    # (the three climbs, the acceleration at 10,000 ft and the cruise ran compiled passes)
+    assert ref[3] == 0 and fast[3] >= 5
     assert set(fast[0]["status"]) == {"ok", "ceiling"}
     _agree(ref, fast)
 
@@ -120,24 +123,24 @@ def test_whole_flights_descents_equal_the_numpy_passes(
             return out
         return kind_run
 
-    for module in (compiled_climb, compiled_accel):
+    for module in KERNELS:
         monkeypatch.setattr(module, "run", kinds_of(module.run))
     scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:3]
     compiled.set_kernel("numba")
     fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     # (with a strategy a deceleration's passes run compiled only after the twist pass, and
     # these converge in two)
-    assert ({"IdleDescent", "Decel"} if strategy == "fixed" else {"IdleDescent"}) <= set(kinds)
+    assert ({"IdleDescent", "Decel", "Level"} if strategy == "fixed"
+            else {"IdleDescent", "Level"}) <= set(kinds)
     with monkeypatch.context() as m:
-        for module in (compiled_climb, compiled_accel):
+        for module in KERNELS:
             m.setattr(module, "applies", lambda *args: False)
         ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     for a, b in zip(fast, ref, strict=True):
         pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=ATOL)
 
 
-@pytest.mark.parametrize("module", [compiled_climb, compiled_accel],
-                         ids=["climb", "accel"])
+@pytest.mark.parametrize("module", KERNELS, ids=["climb", "accel", "level"])
 def test_a_scenario_handed_back_is_flown_by_the_numpy_passes(
         ac: Any, monkeypatch: pytest.MonkeyPatch, module: Any) -> None:
     # The first scenario of every compiled call gets a NaN Newton start: its trims fail, so
@@ -162,6 +165,38 @@ def test_a_scenario_handed_back_is_flown_by_the_numpy_passes(
     assert states and all(s[0] == compiled_climb.HANDED_BACK for s in states)
     assert any((s[1:] == compiled_climb.CONVERGED).all() and s.size > 1 for s in states)
     _agree(ref, fast)
+
+
+@pytest.mark.parametrize("strategy", ["fixed", "min_fuel"])
+def test_a_cruise_beyond_mcr_fails_as_in_the_numpy_passes(
+        ac: Any, monkeypatch: pytest.MonkeyPatch, strategy: str) -> None:
+    # Heavy at ISA+10 with a residual rate of 1 ft/min the climbs reach levels where level
+    # flight needs more than the MCR rating: the cruise's end test fails the scenario at
+    # the same node, with the same message, in the compiled passes as in numpy's.
+    scenarios = pd.DataFrame({"mass_kg": 34000.0, "cruise_alt_ft": [38500.0, 39000.0, 40000.0],
+                              "mach": 0.77, "cas2_kt": 290.0, "cruise_distance_km": 300.0,
+                              "isa_dev_K": 10.0})
+    kw: dict[str, Any] = {"residual_roc_fpm": 1.0, "strategy": strategy, "histories": True}
+    compiled.set_kernel("numba")
+    levels: list[int] = []
+    run = compiled_level.run
+
+    def counted_run(*args: Any, **kwargs: Any) -> Any:
+        out = run(*args, **kwargs)
+        levels.append(out is not None)
+        return out
+
+    monkeypatch.setattr(compiled_level, "run", counted_run)
+    fast = perfbox.fly_batch(ac, scenarios, **kw)
+    assert any(levels)
+    with monkeypatch.context() as m:
+        for module in KERNELS:
+            m.setattr(module, "applies", lambda *args: False)
+        ref = perfbox.fly_batch(ac, scenarios, **kw)
+    assert list(fast[0]["status"]) == ["ok", "failed", "failed"]
+    assert fast[0]["error"].str.contains("more thrust than the MCR rating").sum() == 2
+    for a, b in zip(fast, ref, strict=True):
+        pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=ATOL)
 
 
 def test_large_sweeps_accelerate_in_numpy_passes(ac: Any, monkeypatch: pytest.MonkeyPatch
@@ -190,6 +225,8 @@ def test_the_numpy_kernel_runs_no_compiled_pass(monkeypatch: pytest.MonkeyPatch)
     compiled.set_kernel("numpy")
     assert not compiled_climb.applies(Climb("c", False, np.ones(1), np.ones(1), 1.0, 1.0),
                                       _scenarios(), False)
+    assert not compiled_level.applies(Level("l", np.ones(1), np.ones(1), 1.0), _scenarios(),
+                                      False)
 
 
 def _scenarios() -> Scenarios:

@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox.aircraft.aero import AeroModel
+from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet.correction import WingletFit
 from perfbox.flight.state import (
     Attitude,
@@ -190,20 +191,24 @@ class TrimModel:
         passes that move only the nodes' masses; None where that solver does not solve
         them (the numpy kernel, a model or law it does not cover).
 
-        Only a climb's law (at a rating, γ unknown) is offered: its fuel flow is the
-        rating's, so a new mass changes nothing of a node but the weight and the
-        inertia terms of its trim equations (:func:`perfbox.trim.kernel.point_inputs`).
+        A climb's law (at a rating, γ unknown: its fuel flow is the rating's) and level
+        flight's (the thrust unknown: its fuel flow that of the thrust, found in each pass)
+        are offered: a new mass changes nothing of a node but the weight and the inertia
+        terms of its trim equations (:func:`perfbox.trim.kernel.point_inputs`).
         The inputs are those an earlier pass assembled (``nodes.assembled``), or
         assembled now. With ``scenarios``, the nodes whose strategy chooses a twist in
         this law (as :meth:`trim_nodes` chooses) get the compiled search's inputs
         (:attr:`CompiledTrims.search`), for the compiled passes to choose it.
         """
-        if law.kind is not TrimKind.RATED:
+        if law.kind not in (TrimKind.RATED, TrimKind.LEVEL):
             return None
         reuse = nodes.assembled
         if not isinstance(reuse, Reuse) or reuse.inputs.size != nodes.size:
             reuse = Reuse(assemble(self.aircraft, nodes.condition, law))
-        if reuse.inputs.fuel_flow is None or reuse.inputs.unknown is not Unknown.GAMMA:
+        unknown = reuse.inputs.unknown
+        rated = law.kind is TrimKind.RATED
+        if (rated and (reuse.inputs.fuel_flow is None or unknown is not Unknown.GAMMA)) or (
+                not rated and (unknown is not Unknown.THRUST or reuse.inputs.config is not None)):
             return None
         twist = np.asarray(twist_deg, dtype=float)
         use_twist = self._flies_twist(twist)
@@ -227,6 +232,14 @@ class TrimModel:
             twist_deg=twist, inertia=problem.inertia is not None,
             start=np.ascontiguousarray(start),
             search=search if isinstance(search, TwistSearch) else None)
+
+    def compiled_level(self) -> tuple[Any, ...] | None:
+        """The engine count and the engine's level-flight lookups as the compiled passes of
+        level flight read them (:meth:`perfbox.aircraft.engine.EngineModel.compiled_level`);
+        None for an engine model without them."""
+        level = getattr(self.aircraft.engine, "compiled_level", None)
+        tables = None if level is None else level()
+        return None if tables is None else (float(self.aircraft.engine_spec.count), *tables)
 
     def _search(self, nodes: NodeConditions, law: SpeedLaw, scenarios: Scenarios
                 ) -> TwistSearch | bool:
@@ -252,6 +265,10 @@ class TrimModel:
         lo, hi = ac.aero.twist_range_deg
         horner, n_twist, p_alpha, mach_lo, mach_hi = fit.compiled_terms()
         twist_lo, twist_hi = fit.twist_range_deg
+        # level flight's candidates find the fuel flow of their thrust in the engine tables
+        level = kind == "level"
+        if level and not isinstance(ac.engine, EngineModel):
+            return False
         return TwistSearch(
             chooses=chooses, code=codes.astype(float),
             cost_index_kg_s=np.asarray(scenarios.cost_index_kg_min[nodes.scenario],
@@ -262,7 +279,8 @@ class TrimModel:
                        np.array(strat.REFINE_STENCILS_DEG, dtype=float),
                        twist_kernel.KINDS[kind], float(fit.alpha_range_deg[0]),
                        float(fit.alpha_range_deg[1])),
-            engine=twist_kernel._Engine.empty().arrays())
+            engine=(twist_kernel._Engine.of(ac) if level else twist_kernel._Engine.empty()
+                    ).arrays())
 
     def compiled_accel(self, nodes: NodeConditions, law: SpeedLaw, *, twist_deg: FloatArray,
                        warm_start: FloatArray, scenarios: Scenarios | None = None

@@ -191,6 +191,9 @@ class Level:
     end: FloatArray
     step: float  # largest distance step [m]
     marks: FloatArray | None = None  # waypoint distances [m], nodes on each
+    compiled_end: ClassVar[str | None] = "above MCR"
+    """The end test of the compiled passes (:mod:`perfbox.flight.compiled_level`): the
+    thrust needs an N1 above the MCR rating's, as :meth:`stops`."""
 
     def grid(self, x0: FloatArray, _unused: FloatArray) -> FloatArray:
         end = np.maximum(self.end, x0)

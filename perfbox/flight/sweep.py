@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight import actuator, compiled_accel, compiled_climb
+from perfbox.flight import actuator, compiled_accel, compiled_climb, compiled_level
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -264,7 +264,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     # a sweep's passes may run compiled, row by row, from the start (the strategies
     # choosing their twist in them)
     choosing = (compiled_climb.applies(segment, scenarios, limit is not None)
-                or compiled_accel.applies(segment, scenarios, limit is not None))
+                or compiled_accel.applies(segment, scenarios, limit is not None)
+                or compiled_level.applies(segment, scenarios, limit is not None))
     fast = choosing and hasattr(model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
@@ -403,7 +404,8 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
                      predictable: bool) -> compiled_climb.Passes | None:
     """The passes of a sweep's unconverged rows compiled: a climb's or an idle descent's
     (:mod:`perfbox.flight.compiled_climb`), an acceleration's
-    (:mod:`perfbox.flight.compiled_accel`), after ``passes`` numpy passes (0: from the
+    (:mod:`perfbox.flight.compiled_accel`), level flight's
+    (:mod:`perfbox.flight.compiled_level`), after ``passes`` numpy passes (0: from the
     start, the rows' nodes at the start's masses, from ``warm``, the given Newton starts,
     or the trims' own; the strategies then choose their twist in them); None where they do
     not apply (the rows then go on in numpy passes). ``first_moved`` and ``y`` are
@@ -441,7 +443,9 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
         return compiled_accel.run(segment, trims_accel, rows, at, np.flatnonzero(~done), idx,
                                   s, y, start, exempt, first_moved, rho_all, passes, rules,
                                   scenarios, finish)
-    assert isinstance(segment, Climb)
+    assert isinstance(segment, Climb | Level)
+    if isinstance(segment, Level):  # (its nodes' distances are the grid's, as in _pass)
+        distance = s[rows[at], cols[at]]
     if nodes is None or trimmed is None:
         current = node_conditions(segment, scenarios, idx[rows], rows, s[rows, cols],
                                   NodeStates(*(a[rows, cols] for a in (y.t, y.x, y.mass, y.h))))
@@ -466,6 +470,14 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
         scenarios=scenarios if passes < TWIST_PASS else None)
     if trims is None:
         return None
+    if isinstance(segment, Level):
+        engine = model.compiled_level()  # type: ignore[attr-defined]
+        if engine is None:
+            return None
+        return compiled_level.run(
+            segment, trims, engine, current, rows, at, np.flatnonzero(~done), s, y, start,
+            exempt, first_moved, rho_all, passes, rules,
+            model.compiled_trimmed)  # type: ignore[attr-defined]
     return compiled_climb.run(
         segment, trims, current, rows, at, np.flatnonzero(~done), s, y, start, exempt,
         first_moved, rho_all, passes, rules,
