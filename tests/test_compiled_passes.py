@@ -12,7 +12,9 @@ inputs may change where its Newton iteration stops (every scaled residual below 
 the converged angles then differ by up to about 1e-10 rad, 1e-8 relative. The tests allow
 rtol 1e-7 (atol 1e-9) on every number of the summaries and histories and require the
 same Picard passes in every sweep (measured on the CRJ700, numba 0.68, numpy 2.4,
-x86-64: at most 8e-9 relative, in a whole flight with max_distance; the twists the same).
+x86-64: at most 8e-9 relative but in the final approach of a whole flight with
+max_distance, whose α and δ_stab differed by up to 7e-8 relative, 6e-9 rad; the twists
+the same).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import pytest
 
 import perfbox
 from perfbox.flight import compiled_accel, compiled_climb, compiled_level, sweep
+from perfbox.flight.model import TrimModel
 from perfbox.flight.route import builtin_route
 from perfbox.flight.segments import Climb, Level
 from perfbox.flight.state import Scenarios
@@ -130,8 +133,8 @@ def test_whole_flights_descents_equal_the_numpy_passes(
     fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True, strategy=strategy)
     # (with a strategy a deceleration's passes run compiled only after the twist pass, and
     # these converge in two)
-    assert ({"IdleDescent", "Decel", "Level"} if strategy == "fixed"
-            else {"IdleDescent", "Level"}) <= set(kinds)
+    assert ({"IdleDescent", "Decel", "Level", "PathDescent"} if strategy == "fixed"
+            else {"IdleDescent", "Level", "PathDescent"}) <= set(kinds)
     with monkeypatch.context() as m:
         for module in KERNELS:
             m.setattr(module, "applies", lambda *args: False)
@@ -195,6 +198,42 @@ def test_a_cruise_beyond_mcr_fails_as_in_the_numpy_passes(
         ref = perfbox.fly_batch(ac, scenarios, **kw)
     assert list(fast[0]["status"]) == ["ok", "failed", "failed"]
     assert fast[0]["error"].str.contains("more thrust than the MCR rating").sum() == 2
+    for a, b in zip(fast, ref, strict=True):
+        pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=ATOL)
+
+
+def test_a_path_below_idle_is_handed_back_to_the_numpy_passes(
+        ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    # With the MCR rating's thrust posing as idle, every node of the final approach needs
+    # less thrust than "idle": its compiled passes hand every scenario back before their
+    # first pass, and the numpy passes (the real idle thrust, their speedbrake trims) fly
+    # the final as if no compiled pass had run.
+    route = builtin_route("cyul_kdca_arrival")
+    scenarios = SCENARIOS.drop(columns="cruise_distance_km").iloc[:2]
+    compiled.set_kernel("numba")
+    with monkeypatch.context() as m:
+        for module in KERNELS:
+            m.setattr(module, "applies", lambda *args: False)
+        ref = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+    level = TrimModel.compiled_level
+
+    def idle_as_mcr(self: TrimModel) -> Any:
+        count, grids, sizes, n1, values, mcr, _, pair = level(self)
+        return count, grids, sizes, n1, values, mcr, mcr, pair
+
+    finals: list[Any] = []
+    run = compiled_level.run
+
+    def kept_run(segment: Any, *args: Any, **kwargs: Any) -> Any:
+        out = run(segment, *args, **kwargs)
+        if type(segment).__name__ == "PathDescent":
+            finals.append(out)
+        return out
+
+    monkeypatch.setattr(TrimModel, "compiled_level", idle_as_mcr)
+    monkeypatch.setattr(compiled_level, "run", kept_run)
+    fast = perfbox.fly_batch(ac, scenarios, route=route, histories=True)
+    assert finals and all(out is None for out in finals)
     for a, b in zip(fast, ref, strict=True):
         pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=RTOL, atol=ATOL)
 

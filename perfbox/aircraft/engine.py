@@ -230,15 +230,16 @@ class EngineModel:
         return engine_kernel._arrays(group), engine_kernel._arrays(self._pair)
 
     def compiled_level(self) -> tuple[Any, ...] | None:
-        """The tables of :meth:`level_state` (without the idle thrust) as its compiled
-        lookup (:func:`perfbox.aircraft.engine_kernel._level_points`) reads them: the
-        packed thrust table's grids, sizes, N1 nodes and values, the MCR rating's group and
-        the thrust and fuel-flow pair; None where it has no compiled lookup."""
+        """The tables of :meth:`level_state` as its compiled lookup
+        (:func:`perfbox.aircraft.engine_kernel._level_points`) reads them: the packed
+        thrust table's grids, sizes, N1 nodes and values, the MCR and idle ratings' groups
+        and the thrust and fuel-flow pair; None where it has no compiled lookup."""
         if self._pair is None:
             return None
         pack = engine_kernel.ThrustPack.of(self)
         return (pack.grids, pack.sizes, pack.n1, pack.values,
-                engine_kernel._arrays(self._single["n1_mcr"]), engine_kernel._arrays(self._pair))
+                engine_kernel._arrays(self._single["n1_mcr"]),
+                engine_kernel._arrays(self._single["n1_idle"]), engine_kernel._arrays(self._pair))
 
     def level_state(self, altitude: Any, mach: Any, isa_dev: Any, thrust: Any, *,
                     idle: bool = False

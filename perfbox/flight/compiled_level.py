@@ -1,28 +1,32 @@
-"""Level flight's Picard passes compiled, scenario by scenario (the optional ``fast`` extra).
+"""Level flight's and a given path's Picard passes compiled, scenario by scenario (the
+optional ``fast`` extra).
 
 A pass of a cruise's sweep (:func:`perfbox.flight.sweep._picard`, a
-:class:`~perfbox.flight.segments.Level` segment) moves nothing of a node but its mass, as a
-climb's does: the altitude, Mach, wind and the trims' inputs stay, the thrust is the trim's
-third unknown. Each pass is the trim of every node (the compiled Newton iteration of
-:mod:`perfbox.trim.kernel`, from the previous pass's unknowns), the engine state of its
-thrust (the N1 that gives it, the fuel flow there and the N1 of MCR:
-:func:`perfbox.aircraft.engine_kernel._level_points`, the lookups of
-``EngineModel.level_state``), the rates dt/dx = 1/GS and dm/dx = −W_f/GS, the segment's
-quadrature and the convergence test, with the rules of
+:class:`~perfbox.flight.segments.Level` segment), or of a descent on a given air-relative
+path (:class:`~perfbox.flight.descent.PathDescent`, the final approach), moves nothing of a
+node but its mass, as a climb's does: the altitude, speed, wind, configuration and the
+trims' inputs stay, the thrust is the trim's third unknown. Each pass is the trim of every
+node (the compiled Newton iteration of :mod:`perfbox.trim.kernel`, from the previous pass's
+unknowns), the engine state of its thrust (the N1 that gives it, the fuel flow there, the
+N1 of MCR and on a path the idle thrust: :func:`perfbox.aircraft.engine_kernel._level_points`,
+the lookups of ``EngineModel.level_state``), the rates (in level flight dt/dx = 1/GS and
+dm/dx = −W_f/GS; on a path those of a climb, per metre of altitude, at the path's γ), the
+segment's quadrature and the convergence test, with the rules of
 :mod:`perfbox.flight.compiled_climb`:
 
 - a scenario with a strategy chooses its nodes' twist in the sweep's twist pass (the
   compiled search, each candidate's fuel flow that of its own thrust), then trims again
   at the chosen twist;
 - a node is bad where a rate is not finite, no track can be held, or the level flight
-  needs more thrust than the MCR rating gives (the segment's end test); past the first bad
-  node nothing is integrated;
+  needs more thrust than the MCR rating gives (level flight's end test; a path has none);
+  past the first bad node nothing is integrated;
 - the trapezoidal rule in distance, or Euler, in the operations' order of
-  :func:`perfbox.flight.sweep._integrate`.
+  :func:`perfbox.flight.sweep._integrate` (on a path its climb steps).
 
-A scenario whose trim does not converge at some node in a pass, or whose nodes leave the
-engine tables' ratings, is handed back before that pass to the sweep's numpy pass. The
-numpy passes stay the reference; the two agree to rounding.
+A scenario whose trim does not converge at some node in a pass, whose nodes leave the
+engine tables' ratings, or (on a path) where idle thrust is more than the path needs (the
+numpy pass then trims the speedbrakes), is handed back before that pass to the sweep's
+numpy pass. The numpy passes stay the reference; the two agree to rounding.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.flight import compiled_accel, compiled_climb
 from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
 from perfbox.flight.model import CompiledTrims
-from perfbox.flight.segments import Level, NodeStates
+from perfbox.flight.segments import Climb, Level, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.tables import compiled
 from perfbox.trim import kernel, twist_kernel
@@ -51,35 +55,41 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
-END_TESTS = {"above MCR": 0}
-"""The end test of :attr:`perfbox.flight.segments.Level.compiled_end`: the thrust needs an
-N1 above the MCR rating's (or more than the table gives)."""
+END_TESTS = {"above MCR": 0, "path": 1}
+"""The segments' ``compiled_end`` this module runs: level flight's
+(:attr:`perfbox.flight.segments.Level.compiled_end`: the thrust needs an N1 above the MCR
+rating's, or more than the table gives) and a given path's (``"path"``: none)."""
 
 
 def applies(segment: object, scenarios: Scenarios, limited: bool) -> bool:
     """Whether a sweep's passes may run compiled: level flight (a
-    :class:`~perfbox.flight.segments.Level` with its rates and end test) in a wind that does
-    not depend on the course, without a twist actuator limit, with the compiled kernels in
-    use."""
+    :class:`~perfbox.flight.segments.Level` with its rates and end test) or a given path (a
+    :class:`~perfbox.flight.segments.Climb` with a climb's rates whose ``compiled_end`` is
+    ``"path"``) in a wind that does not depend on the course, without a twist actuator
+    limit, with the compiled kernels in use."""
     kind = type(segment)
-    return (isinstance(segment, Level) and kind.rates is Level.rates
-            and kind.stops is Level.stops and kind.compiled_end in END_TESTS
-            and not limited and compiled.kernel_name() == "numba"
+    end = getattr(kind, "compiled_end", None)
+    level = (isinstance(segment, Level) and kind.rates is Level.rates
+             and kind.stops is Level.stops and end == "above MCR")
+    path = isinstance(segment, Climb) and kind.rates is Climb.rates and end == "path"
+    return ((level or path) and not limited and compiled.kernel_name() == "numba"
             and (scenarios.wind_model is None or not scenarios.wind_model.needs_course))
 
 
-def run(segment: Level, trims: CompiledTrims, engine: tuple[Any, ...], nodes: NodeConditions,
-        rows: IntArray, at: IntArray, scenario_rows: IntArray, s: FloatArray, y: NodeStates,
-        start: FloatArray, exempt: BoolArray | None, first_moved: FloatArray,
-        rho: FloatArray, passes: int, rules: Rules,
+def run(segment: Level | Climb, trims: CompiledTrims, engine: tuple[Any, ...],
+        nodes: NodeConditions, rows: IntArray, at: IntArray, scenario_rows: IntArray,
+        s: FloatArray, y: NodeStates, start: FloatArray, exempt: BoolArray | None,
+        first_moved: FloatArray, rho: FloatArray, passes: int, rules: Rules,
         trimmed_at: Callable[..., TrimmedNodes]) -> Passes | None:
-    """Run the passes of the scenarios ``scenario_rows`` of a level flight's sweep to
-    convergence.
+    """Run the passes of the scenarios ``scenario_rows`` of a level flight's or a given
+    path's sweep to convergence.
 
     Arguments as :func:`perfbox.flight.compiled_climb.run` (``s``: the ground distances
-    [m]); ``engine`` is the engine's level-flight lookups as the compiled passes read them
-    (:meth:`perfbox.aircraft.engine.EngineModel.compiled_level`) and the engine count.
+    [m] of level flight, a path's altitudes [m]); ``engine`` is the engine count and the
+    engine's level-flight lookups as the compiled passes read them
+    (:meth:`perfbox.aircraft.engine.EngineModel.compiled_level`).
     """
+    path = END_TESTS[str(type(segment).compiled_end)] == 1
     offsets, cols = _layout(rows, at, scenario_rows, s.shape[0])
     c = nodes.condition
     n = at.size
@@ -103,7 +113,7 @@ def run(segment: Level, trims: CompiledTrims, engine: tuple[Any, ...], nodes: No
               p.unknown, p.max_step, p.tol, p.max_iter, p.constants, p.tables, p.twist, p.g,
               p.alpha_lo_deg, p.alpha_hi_deg, p.configured, p.config,
               np.ascontiguousarray(c.tas, dtype=float), ratio, tail, cross, points,
-              float(count), level_tables, ex, first_moved, rho, passes,
+              float(count), level_tables, path, ex, first_moved, rho, passes,
               rules.max_passes, rules.mass_tolerance_kg, rules.altitude_tolerance_m,
               rules.predicted_stop, rules.max_contraction, rules.predictable, rules.euler,
               choose_row, per_search, rules.twist_pass, constants, search_engine, *out)
@@ -111,7 +121,8 @@ def run(segment: Level, trims: CompiledTrims, engine: tuple[Any, ...], nodes: No
     _run_rows(part, offsets, n)
     if not (out.passes > passes).any():
         return None
-    final = nodes.with_mass(out.state_at[2], s[rows[at], cols], None, None)
+    final = nodes.with_mass(out.state_at[2], out.state_at[1] if path else s[rows[at], cols],
+                            None, None)
     trimmed = trimmed_at(trims, final, out.x, out.residual, out.converged, out.iterations,
                          out.in_range, out.twist)
     return Passes(rows=scenario_rows, at=at, nodes=final, trimmed=trimmed, state=out.state,
@@ -137,7 +148,8 @@ def _compiled() -> Callable[..., Any]:
             "_terms_points": winglet_kernel._compiled(),
             "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
             "_commit": compiled_climb._commit,
-            "_integrate_row": compiled_accel._integrate_row})
+            "_integrate_row": compiled_accel._integrate_row,
+            "_climb_steps": compiled_climb._integrate_row})
         _driver = globals()["_level_rows"]
     return _driver
 
@@ -147,7 +159,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
 
 
 _newton_points = _level_points = _search_points = _terms_points = _unbound
-_choose = _converged = _commit = _integrate_row = _unbound
+_choose = _converged = _commit = _integrate_row = _climb_steps = _unbound
 
 
 @_per_row
@@ -158,7 +170,7 @@ def _level_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 tables: FloatArray, twist: bool, g: FloatArray, alpha_lo_deg: float,
                 alpha_hi_deg: float, configured: bool, config: Any, tas: FloatArray,
                 ratio: FloatArray, tail: FloatArray, cross: FloatArray, points: FloatArray,
-                engines: float, level: tuple[Any, ...], exempt: BoolArray,
+                engines: float, level: tuple[Any, ...], path: bool, exempt: BoolArray,
                 first_moved: FloatArray, rho: FloatArray, passes0: int, max_passes: int,
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
@@ -172,9 +184,10 @@ def _level_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     ``order[i]`` are the flat nodes ``offsets[i]:offsets[i + 1]`` (its columns from 0),
     ``points`` their (h [m], M, ΔISA [K]) and ``level`` the engine's lookups
     (:func:`perfbox.aircraft.engine_kernel._level_points` after the points and the
-    thrusts). A row with ``choose_row`` chooses its nodes' twist in pass ``twist_pass`` as
+    thrusts); ``path``: the nodes are a given path's (its γ in ``data``), swept in
+    altitude. A row with ``choose_row`` chooses its nodes' twist in pass ``twist_pass`` as
     :func:`perfbox.flight.compiled_climb._climb_rows` does."""
-    grids, sizes, n1_nodes, values, mcr, pair = level
+    grids, sizes, n1_nodes, values, mcr, idle, pair = level
     k = s.shape[1]
     f = np.zeros((4, k))
     new = np.empty((4, k))
@@ -237,35 +250,53 @@ def _level_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             # the engine state of each node's thrust (outside a rating's table: numpy's error)
             for j in range(nn):
                 per_engine[j] = xs[2, j] / engines
-            found, n1, achieved, fuel_engine, n1_mcr, _ = _level_points(
-                row_points, per_engine, grids, sizes, n1_nodes, values, mcr, mcr, False, pair)
+            found, n1, achieved, fuel_engine, n1_mcr, idle_thrust = _level_points(
+                row_points, per_engine, grids, sizes, n1_nodes, values, mcr, idle, path, pair)
             if not found:
                 state[i] = 2
                 break
+            if path:  # idle thrust more than the path needs: the numpy pass's speedbrakes
+                below = False
+                for j in range(nn):
+                    if xs[2, j] < engines * idle_thrust[j]:
+                        below = True
+                if below:
+                    state[i] = 2
+                    break
             p += 1
             # the rates at the nodes and the first that ends the level flight
             first = k
             f[:, :] = 0.0
             for j in range(nn):
                 q = a + j
-                along = tas[q] * math.cos(d[GAMMA, j])
+                gamma = d[GAMMA, j]
+                along = tas[q] * math.cos(gamma)
                 square = along**2 - cross[q]**2
                 gs = (math.sqrt(square) if square > 0.0 else math.nan) + tail[q]
                 with_fuel = engines * fuel_engine[j]
-                per = 1.0 / gs
+                if path:  # per metre of altitude, as a climb's
+                    per = 1.0 / (tas[q] * math.sin(gamma) * ratio[q])
+                    f1, f3 = gs * per, 1.0
+                    stop = False
+                else:  # per metre of ground distance
+                    per = 1.0 / gs
+                    f1, f3 = 1.0, 0.0
+                    stop = ((n1[j] > n1_mcr[j] + 1e-9)
+                            or (per_engine[j] > achieved[j] * (1 + 1e-9) + 1e-6))
                 f2 = -with_fuel * per
-                usable = np.isfinite(per) and np.isfinite(f2)
-                stop = ((n1[j] > n1_mcr[j] + 1e-9)
-                        or (per_engine[j] > achieved[j] * (1 + 1e-9) + 1e-6))
+                usable = np.isfinite(per) and np.isfinite(f1) and np.isfinite(f2)
                 if (not usable or not np.isfinite(gs) or (stop and not exempt[q])) \
                         and first == k:
                     first = j
                 good[j] = usable
                 if usable:
-                    f[0, j], f[1, j], f[2, j], f[3, j] = per, 1.0, f2, 0.0
+                    f[0, j], f[1, j], f[2, j], f[3, j] = per, f1, f2, f3
             for j in range(first + 1, k):
                 f[0, j] = f[1, j] = f[2, j] = f[3, j] = 0.0
-            _integrate_row(s, r, f, start, euler, new)
+            if path:
+                _climb_steps(s, r, f, start, euler, new)
+            else:
+                _integrate_row(s, r, f, start, euler, new)
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)

@@ -99,7 +99,7 @@ class PathDescent(Climb):
     gear_down: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     speedbrake_max_deg: float = np.inf
     ceiling: ClassVar[bool] = False
-    compiled_end: ClassVar[str | None] = None  # (a path's thrust is solved)
+    compiled_end: ClassVar[str | None] = "path"  # (perfbox.flight.compiled_level)
     stop_reason: ClassVar[str] = ("the path needs more drag than full speedbrakes give at idle "
                                   "(deflection beyond the table's maximum)")
 

@@ -191,16 +191,17 @@ class TrimModel:
         passes that move only the nodes' masses; None where that solver does not solve
         them (the numpy kernel, a model or law it does not cover).
 
-        A climb's law (at a rating, γ unknown: its fuel flow is the rating's) and level
-        flight's (the thrust unknown: its fuel flow that of the thrust, found in each pass)
-        are offered: a new mass changes nothing of a node but the weight and the inertia
-        terms of its trim equations (:func:`perfbox.trim.kernel.point_inputs`).
+        A climb's law (at a rating, γ unknown: its fuel flow is the rating's), level
+        flight's and a given path's (the thrust unknown: its fuel flow that of the thrust,
+        found in each pass) are offered: a new mass changes nothing of a node but the
+        weight and the inertia terms of its trim equations
+        (:func:`perfbox.trim.kernel.point_inputs`).
         The inputs are those an earlier pass assembled (``nodes.assembled``), or
         assembled now. With ``scenarios``, the nodes whose strategy chooses a twist in
         this law (as :meth:`trim_nodes` chooses) get the compiled search's inputs
         (:attr:`CompiledTrims.search`), for the compiled passes to choose it.
         """
-        if law.kind not in (TrimKind.RATED, TrimKind.LEVEL):
+        if law.kind not in (TrimKind.RATED, TrimKind.LEVEL, TrimKind.PATH):
             return None
         reuse = nodes.assembled
         if not isinstance(reuse, Reuse) or reuse.inputs.size != nodes.size:
@@ -208,7 +209,7 @@ class TrimModel:
         unknown = reuse.inputs.unknown
         rated = law.kind is TrimKind.RATED
         if (rated and (reuse.inputs.fuel_flow is None or unknown is not Unknown.GAMMA)) or (
-                not rated and (unknown is not Unknown.THRUST or reuse.inputs.config is not None)):
+                not rated and unknown is not Unknown.THRUST):
             return None
         twist = np.asarray(twist_deg, dtype=float)
         use_twist = self._flies_twist(twist)
@@ -256,6 +257,8 @@ class TrimModel:
             kind = "descent"
             allowed = [strat.CODES[k] for k in DESCENT_STRATEGIES["descent"]]
             chooses &= np.isin(codes, allowed)
+        elif law.kind is TrimKind.PATH:
+            chooses &= np.isin(codes, [strat.CODES[k] for k in DESCENT_STRATEGIES["path"]])
         if not chooses.any():
             return True
         ac = self.aircraft

@@ -404,7 +404,7 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
                      predictable: bool) -> compiled_climb.Passes | None:
     """The passes of a sweep's unconverged rows compiled: a climb's or an idle descent's
     (:mod:`perfbox.flight.compiled_climb`), an acceleration's
-    (:mod:`perfbox.flight.compiled_accel`), level flight's
+    (:mod:`perfbox.flight.compiled_accel`), level flight's or a given path's
     (:mod:`perfbox.flight.compiled_level`), after ``passes`` numpy passes (0: from the
     start, the rows' nodes at the start's masses, from ``warm``, the given Newton starts,
     or the trims' own; the strategies then choose their twist in them); None where they do
@@ -470,7 +470,7 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
         scenarios=scenarios if passes < TWIST_PASS else None)
     if trims is None:
         return None
-    if isinstance(segment, Level):
+    if type(segment).compiled_end in compiled_level.END_TESTS:  # level flight, a path
         engine = model.compiled_level()  # type: ignore[attr-defined]
         if engine is None:
             return None
