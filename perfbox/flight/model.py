@@ -263,7 +263,8 @@ class TrimModel:
             return True
         ac = self.aircraft
         fit = ac.aero.winglet
-        if not (isinstance(fit, WingletFit) and isinstance(ac.aero, AeroModel)):
+        if not (isinstance(fit, WingletFit) and isinstance(ac.aero, AeroModel)) or (
+                nodes.condition.config is not None):  # (the compiled search is clean's)
             return False
         lo, hi = ac.aero.twist_range_deg
         horner, n_twist, p_alpha, mach_lo, mach_hi = fit.compiled_terms()
