@@ -169,7 +169,7 @@ def _compiled() -> Callable[..., Any]:
             "_rated_points": engine_kernel._compiled("_rated_points"),
             "_terms_points": winglet_kernel._terms_points,
             "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
-            "_commit": compiled_climb._commit})
+            "_commit": compiled_climb._commit, "_chosen_terms": compiled_climb._chosen_terms})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -179,7 +179,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
 
 
 _newton_points = _rated_points = _terms_points = _unbound
-_choose = _converged = _commit = _unbound
+_choose = _converged = _commit = _chosen_terms = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -343,13 +343,7 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                                per_node[6, a:b] * KT, fuel, at_search, horner, n_twist,
                                p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
                                grid, stencils, kind, engine)
-                for j in range(nn):
-                    x = best[j]
-                    x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
-                    row_offset[j] = x - twist_ref
-                g = np.empty((p_alpha + 1, 3, nn))
-                _terms_points(horner, mach_row, row_offset, n_twist, p_alpha, mach_lo,
-                              mach_hi, g)
+                g = _chosen_terms(best, mach_row, search, row_offset)
                 chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
                 xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
                     xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, g,

@@ -356,14 +356,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                                tail[a:b], cross[a:b], fuel[a:b], per_search[:, a:b], horner,
                                n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo,
                                twist_hi, grid, stencils, kind, engine)
-                terms = np.empty((p_alpha + 1, 3, nn))
-                offset = np.empty(nn)
-                for j in range(nn):
-                    x = best[j]
-                    x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
-                    offset[j] = x - twist_ref
-                _terms_points(horner, d[MACH], offset, n_twist, p_alpha, mach_lo, mach_hi,
-                              terms)
+                terms = _chosen_terms(best, d[MACH], search, np.empty(nn))
                 chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
                 xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
                     xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, terms,
@@ -440,6 +433,26 @@ def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
                           fit_alpha_hi, grid, stencils, kind, per_point, count, e_grids,
                           e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
                           f_strides, f_offsets, f_stack)
+
+
+@_per_row
+def _chosen_terms(best: FloatArray, mach: FloatArray, search: tuple[Any, ...],
+                  offset: FloatArray) -> FloatArray:
+    """The winglet terms (α order + 1, 3, n) at the nodes' Mach numbers ``mach`` and the
+    twists ``best`` [deg] the compiled search chose (clipped to the fit's range, as
+    ``WingletFit.twist_terms`` clips them), their offsets from the fit's reference twist
+    into ``offset``; ``search`` the search's constants (:attr:`TwistSearch.constants`)."""
+    horner, n_twist, p_alpha, mach_lo, mach_hi = (search[0], search[1], search[2],
+                                                  search[3], search[4])
+    twist_ref, twist_lo, twist_hi = search[5], search[6], search[7]
+    nn = best.size
+    for j in range(nn):
+        x = best[j]
+        x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
+        offset[j] = x - twist_ref
+    terms = np.empty((p_alpha + 1, 3, nn))
+    _terms_points(horner, mach, offset, n_twist, p_alpha, mach_lo, mach_hi, terms)
+    return terms
 
 
 @_per_row

@@ -40,7 +40,6 @@ import numpy.typing as npt
 
 from perfbox import atmosphere as atm
 from perfbox.aircraft import engine_kernel
-from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.flight import compiled_accel, compiled_climb
 from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
 from perfbox.flight.model import CompiledTrims
@@ -145,9 +144,8 @@ def _compiled() -> Callable[..., Any]:
             "_newton_points": kernel._compiled(),
             "_level_points": engine_kernel._compiled("_level_points"),
             "_search_points": twist_kernel._compiled(),
-            "_terms_points": winglet_kernel._compiled(),
             "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
-            "_commit": compiled_climb._commit,
+            "_commit": compiled_climb._commit, "_chosen_terms": compiled_climb._chosen_terms,
             "_integrate_row": compiled_accel._integrate_row,
             "_climb_steps": compiled_climb._integrate_row})
         _driver = globals()["_level_rows"]
@@ -158,8 +156,8 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _level_points = _search_points = _terms_points = _unbound
-_choose = _converged = _commit = _integrate_row = _climb_steps = _unbound
+_newton_points = _level_points = _search_points = _unbound
+_choose = _converged = _commit = _chosen_terms = _integrate_row = _climb_steps = _unbound
 
 
 @_per_row
@@ -229,14 +227,7 @@ def _level_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                                tail[a:b], cross[a:b], np.zeros(nn), per_search[:, a:b],
                                horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref,
                                twist_lo, twist_hi, grid, stencils, kind, engine)
-                terms = np.empty((p_alpha + 1, 3, nn))
-                offset = np.empty(nn)
-                for j in range(nn):
-                    x = best[j]
-                    x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
-                    offset[j] = x - twist_ref
-                _terms_points(horner, d[kernel.MACH], offset, n_twist, p_alpha, mach_lo,
-                              mach_hi, terms)
+                terms = _chosen_terms(best, d[kernel.MACH], search, np.empty(nn))
                 chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
                 xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
                     xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, terms,
