@@ -260,6 +260,30 @@ def test_large_sweeps_accelerate_in_numpy_passes(ac: Any, monkeypatch: pytest.Mo
     assert ("accel", 3) in ran
 
 
+def test_large_or_single_node_cruises_stay_numpy_passes(
+        ac: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Beyond compiled_level.MAX_ROWS unconverged scenarios, and in a cruise of one node per
+    # scenario, level flight's passes stay numpy passes.
+    monkeypatch.setattr(compiled_level, "MAX_ROWS", 3)
+    ran: list[tuple[str, int]] = []
+    run = compiled_level.run
+
+    def sized_run(segment: Any, trims: Any, engine: Any, nodes: Any, rows: Any, at: Any,
+                  scenario_rows: Any, *args: Any) -> Any:
+        ran.append((segment.label, scenario_rows.size))
+        return run(segment, trims, engine, nodes, rows, at, scenario_rows, *args)
+
+    monkeypatch.setattr(compiled_level, "run", sized_run)
+    compiled.set_kernel("numba")
+    perfbox.fly_batch(ac, SCENARIOS)  # (six cruise)
+    assert "cruise" not in {label for label, _ in ran}
+    perfbox.fly_batch(ac, SCENARIOS.iloc[:3])
+    assert ("cruise", 3) in ran
+    ran.clear()
+    perfbox.fly_batch(ac, SCENARIOS.iloc[:3].assign(cruise_distance_km=0.0))
+    assert not ran  # (a cruise of no extent: one node each)
+
+
 def test_the_numpy_kernel_runs_no_compiled_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     compiled.set_kernel("numpy")
     assert not compiled_climb.applies(Climb("c", False, np.ones(1), np.ones(1), 1.0, 1.0),

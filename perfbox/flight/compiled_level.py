@@ -26,7 +26,9 @@ segment's quadrature and the convergence test, with the rules of
 A scenario whose trim does not converge at some node in a pass, whose nodes leave the
 engine tables' ratings, or (on a path) where idle thrust is more than the path needs (the
 numpy pass then trims the speedbrakes), is handed back before that pass to the sweep's
-numpy pass. The numpy passes stay the reference; the two agree to rounding.
+numpy pass. A sweep of more than :data:`MAX_ROWS` unconverged scenarios, or of one node per
+scenario, stays in numpy passes. The numpy passes stay the reference; the two agree to
+rounding.
 """
 
 from __future__ import annotations
@@ -58,6 +60,14 @@ END_TESTS = {"above MCR": 0, "path": 1}
 """The segments' ``compiled_end`` this module runs: level flight's
 (:attr:`perfbox.flight.segments.Level.compiled_end`: the thrust needs an N1 above the MCR
 rating's, or more than the table gives) and a given path's (``"path"``: none)."""
+
+
+MAX_ROWS = 128
+"""The most unconverged scenarios of a sweep whose passes run compiled; in a larger sweep,
+and in a sweep of one node per scenario (a cruise of no extent), numpy's vectorised passes
+are as fast. Measured, the cruise of a climb and 900 km cruise on one thread, compiled
+against numpy: 0.43x the time at 1 scenario, 0.69x at 16, 0.86x at 64, 1.02x at 128,
+1.14x at 512; a cruise of one node 1.2x at 1 scenario, 1.4x at 64."""
 
 
 def applies(segment: object, scenarios: Scenarios, limited: bool) -> bool:

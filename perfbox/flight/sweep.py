@@ -444,6 +444,9 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
                                   s, y, start, exempt, first_moved, rho_all, passes, rules,
                                   scenarios, finish)
     assert isinstance(segment, Climb | Level)
+    level = type(segment).compiled_end in compiled_level.END_TESTS  # level flight, a path
+    if level and (s.shape[1] < 2 or np.count_nonzero(~done) > compiled_level.MAX_ROWS):
+        return None  # (numpy's vectorised passes are as fast)
     if isinstance(segment, Level):  # (its nodes' distances are the grid's, as in _pass)
         distance = s[rows[at], cols[at]]
     if nodes is None or trimmed is None:
@@ -470,7 +473,7 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
         scenarios=scenarios if passes < TWIST_PASS else None)
     if trims is None:
         return None
-    if type(segment).compiled_end in compiled_level.END_TESTS:  # level flight, a path
+    if level:
         engine = model.compiled_level()  # type: ignore[attr-defined]
         if engine is None:
             return None
