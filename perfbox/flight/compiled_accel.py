@@ -20,7 +20,7 @@ one compiled call, as the numpy pass does them:
 - the trapezoidal rule (or Euler) over the CAS, and the convergence test on the masses
   and altitudes of :mod:`perfbox.flight.sweep`;
 - a scenario with a strategy chooses its nodes' twist in the sweep's twist pass, as the
-  climb's compiled passes choose it (:func:`perfbox.flight.compiled_climb._choose`).
+  climb's compiled passes choose it (:func:`perfbox.flight.compiled_climb._twist_pass`).
 
 A sweep of more than :data:`MAX_ROWS` unconverged scenarios stays in numpy passes. A
 scenario is handed back to the numpy pass before a pass in which a node leaves the
@@ -168,8 +168,8 @@ def _compiled() -> Callable[..., Any]:
             "_newton_points": kernel._compiled(),
             "_rated_points": engine_kernel._compiled("_rated_points"),
             "_terms_points": winglet_kernel._terms_points,
-            "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
-            "_commit": compiled_climb._commit, "_chosen_terms": compiled_climb._chosen_terms})
+            "_twist_pass": compiled_climb._twist_pass, "_converged": compiled_climb._converged,
+            "_commit": compiled_climb._commit})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -179,7 +179,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
 
 
 _newton_points = _rated_points = _terms_points = _unbound
-_choose = _converged = _commit = _chosen_terms = _unbound
+_twist_pass = _converged = _commit = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -332,27 +332,20 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             # (``search`` None, a call without strategies: the choice is not compiled)
             if search is not None and not chosen and p + 1 == twist_pass:
                 # the strategy's twist at this pass's trims, then the trims at that twist
-                (_, _, _, _, _, twist_ref, twist_lo, twist_hi, grid, stencils, kind,
-                 fit_alpha_lo, fit_alpha_hi) = search
                 at_search = np.empty((4, nn))
                 for j in range(nn):
                     at_search[0, j], at_search[1, j] = per_search[0, a + j], per_search[1, a + j]
                     at_search[2, j], at_search[3, j] = yh[r, j], per_node[1, a + j]
-                best = _choose(xs, rs, jac, d[GAMMA], d, unknown, constants, tables,
-                               fit_alpha_lo, fit_alpha_hi, tas, ratio, tail,
-                               per_node[6, a:b] * KT, fuel, at_search, horner, n_twist,
-                               p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
-                               grid, stencils, kind, engine)
-                g = _chosen_terms(best, mach_row, search, row_offset)
-                chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
-                xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
-                    xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, g,
-                    fit_alpha_lo, fit_alpha_hi, configured, config)
+                chosen = choose_row[i]
+                best, g, xs, rs, cv, it, ins, jac = _twist_pass(
+                    xs, rs, jac, d[GAMMA], d, unknown, max_step, tol, max_iter, constants,
+                    tables, configured, config, tas, ratio, tail, per_node[6, a:b] * KT, fuel,
+                    at_search, mach_row, search, engine, chosen, row_offset)
                 if not cv.all():
                     state[i] = 2
                     break
                 flown = chosen
-                a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
+                a_lo, a_hi = search[11], search[12]  # (the fit's α range)
                 row_twist[:] = best
             p += 1
             # the rates at the nodes and the first that ends the segment

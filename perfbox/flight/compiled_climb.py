@@ -312,8 +312,9 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     :meth:`perfbox.flight.model.TrimModel.trim_nodes` does: the compiled search
     (:func:`perfbox.trim.twist_kernel._search_points`, with ``search`` its constants and
     ``per_search`` each node's strategy code, cost index [kg/s], altitude [m] and ΔISA [K])
-    from the pass's trims and their Jacobians, then the trims again at the chosen twist,
-    which the later passes fly (``out_twist``); before that pass it does not converge.
+    from the pass's trims and their Jacobians, then the trims again at the chosen twist
+    (:func:`_twist_pass`), which the later passes fly (``out_twist``); before that pass it
+    does not converge.
     """
     k = s.shape[1]
     f = np.zeros((4, k))
@@ -349,23 +350,17 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             # (``search`` None, a call without strategies: the choice is not compiled)
             if search is not None and not chosen and p + 1 == twist_pass:
                 # the strategy's twist at this pass's trims, then the trims at that twist
-                (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
-                 grid, stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
-                best = _choose(xs, rs, jac, xs[2], d, unknown, constants, tables,
-                               fit_alpha_lo, fit_alpha_hi, tas[a:b], ratio[a:b],
-                               tail[a:b], cross[a:b], fuel[a:b], per_search[:, a:b], horner,
-                               n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo,
-                               twist_hi, grid, stencils, kind, engine)
-                terms = _chosen_terms(best, d[MACH], search, np.empty(nn))
-                chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
-                xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
-                    xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, terms,
-                    fit_alpha_lo, fit_alpha_hi, configured, config)
+                chosen = choose_row[i]
+                best, gg, xs, rs, cv, it, ins, jac = _twist_pass(
+                    xs, rs, jac, xs[2], d, unknown, max_step, tol, max_iter, constants, tables,
+                    configured, config, tas[a:b], ratio[a:b], tail[a:b], cross[a:b],
+                    fuel[a:b], per_search[:, a:b], d[MACH], search, engine, chosen,
+                    np.empty(nn))
                 if not cv.all():
                     state[i] = 2
                     break
-                flown, gg = chosen, terms
-                a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
+                flown = chosen
+                a_lo, a_hi = search[11], search[12]  # (the fit's α range)
                 row_twist[:] = best
             p += 1
             # the rates at the nodes and the first that ends the climb
@@ -404,18 +399,30 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
 
 
 @_per_row
-def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
-            d: FloatArray, unknown: int, constants: FloatArray, tables: FloatArray,
-            fit_alpha_lo: float, fit_alpha_hi: float, tas: FloatArray, ratio: FloatArray,
-            tail: FloatArray, cross: FloatArray, fuel: FloatArray, per_search: FloatArray,
-            horner: FloatArray, n_twist: int, p_alpha: int, mach_lo: float, mach_hi: float,
-            twist_ref: float, twist_lo: float, twist_hi: float, grid: FloatArray,
-            stencils: FloatArray, kind: int, engine: tuple[Any, ...]) -> FloatArray:
-    """The twist [deg] the compiled search chooses at one row's solved trims ``xs`` (their
+def _twist_pass(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
+                d: FloatArray, unknown: int, max_step: FloatArray, tol: float, max_iter: int,
+                constants: FloatArray, tables: FloatArray, configured: bool, config: Any,
+                tas: FloatArray, ratio: FloatArray, tail: FloatArray, cross: FloatArray,
+                fuel: FloatArray, per_search: FloatArray, mach: FloatArray,
+                search: tuple[Any, ...], engine: tuple[Any, ...], chosen: bool,
+                offset: FloatArray) -> tuple[Any, ...]:
+    """One row's twist pass, as :meth:`perfbox.flight.model.TrimModel.trim_nodes` makes it:
+    the twist [deg] the compiled search chooses at the row's solved trims ``xs`` (their
     residuals ``r0`` and Jacobians ``jac`` there, from the Newton iteration's last
     evaluation, as ``Problem.fun_jac`` forms them for
-    :func:`perfbox.trim.twist_kernel.search`; their path angles ``gamma`` [rad]) and the
-    objective's inputs."""
+    :func:`perfbox.trim.twist_kernel.search`; their path angles ``gamma`` [rad]), then the
+    winglet terms at the nodes' Mach numbers ``mach`` and those twists (clipped to the
+    fit's range, as ``WingletFit.twist_terms`` clips them; their offsets from the fit's
+    reference twist into ``offset``), then the trims again at them from ``xs``.
+
+    ``search`` holds the search's constants (:attr:`TwistSearch.constants`), ``engine``
+    its engine tables, ``per_search`` each node's strategy code, cost index [kg/s],
+    altitude [m] and ΔISA [K]; ``chosen`` is the trim solver's twist flag (the row's
+    choice, passed as a bool, not the literal, so that the solver keeps one signature).
+    Returns the twists, the terms and the Newton iteration's outputs.
+    """
+    (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, grid,
+     stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
     nn = xs.shape[1]
     per_point = np.empty((9, nn))
     for j in range(nn):
@@ -428,31 +435,21 @@ def _choose(xs: FloatArray, r0: FloatArray, jac: FloatArray, gamma: FloatArray,
         per_point[7, j], per_point[8, j] = per_search[2, j], per_search[3, j]
     (count, e_grids, e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
      f_strides, f_offsets, f_stack) = engine
-    return _search_points(xs, r0, jac, d, unknown, constants, tables, horner, n_twist, p_alpha,
+    best = _search_points(xs, r0, jac, d, unknown, constants, tables, horner, n_twist, p_alpha,
                           mach_lo, mach_hi, twist_ref, twist_lo, twist_hi, fit_alpha_lo,
                           fit_alpha_hi, grid, stencils, kind, per_point, count, e_grids,
                           e_sizes, n1_nodes, e_values, f_grids, f_starts, f_sizes, f_inv_h,
                           f_strides, f_offsets, f_stack)
-
-
-@_per_row
-def _chosen_terms(best: FloatArray, mach: FloatArray, search: tuple[Any, ...],
-                  offset: FloatArray) -> FloatArray:
-    """The winglet terms (α order + 1, 3, n) at the nodes' Mach numbers ``mach`` and the
-    twists ``best`` [deg] the compiled search chose (clipped to the fit's range, as
-    ``WingletFit.twist_terms`` clips them), their offsets from the fit's reference twist
-    into ``offset``; ``search`` the search's constants (:attr:`TwistSearch.constants`)."""
-    horner, n_twist, p_alpha, mach_lo, mach_hi = (search[0], search[1], search[2],
-                                                  search[3], search[4])
-    twist_ref, twist_lo, twist_hi = search[5], search[6], search[7]
-    nn = best.size
     for j in range(nn):
         x = best[j]
         x = twist_lo if x < twist_lo else (twist_hi if x > twist_hi else x)
         offset[j] = x - twist_ref
     terms = np.empty((p_alpha + 1, 3, nn))
     _terms_points(horner, mach, offset, n_twist, p_alpha, mach_lo, mach_hi, terms)
-    return terms
+    x1, r1, cv, it, ins, jac1 = _newton_points(xs, d, unknown, max_step, tol, max_iter,
+                                               constants, tables, chosen, terms,
+                                               fit_alpha_lo, fit_alpha_hi, configured, config)
+    return best, terms, x1, r1, cv, it, ins, jac1
 
 
 @_per_row

@@ -48,8 +48,8 @@ from perfbox.flight.model import CompiledTrims
 from perfbox.flight.segments import Climb, Level, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.tables import compiled
-from perfbox.trim import kernel, twist_kernel
-from perfbox.trim.kernel import GAMMA, MASS, WEIGHT
+from perfbox.trim import kernel
+from perfbox.trim.kernel import GAMMA, MACH, MASS, WEIGHT
 from perfbox.units import G0
 
 FloatArray = npt.NDArray[np.float64]
@@ -153,9 +153,8 @@ def _compiled() -> Callable[..., Any]:
         compiled.jit_functions(globals(), _per_row.names, (), imported={
             "_newton_points": kernel._compiled(),
             "_level_points": engine_kernel._compiled("_level_points"),
-            "_search_points": twist_kernel._compiled(),
-            "_choose": compiled_climb._choose, "_converged": compiled_climb._converged,
-            "_commit": compiled_climb._commit, "_chosen_terms": compiled_climb._chosen_terms,
+            "_twist_pass": compiled_climb._twist_pass, "_converged": compiled_climb._converged,
+            "_commit": compiled_climb._commit,
             "_integrate_row": compiled_accel._integrate_row,
             "_climb_steps": compiled_climb._integrate_row})
         _driver = globals()["_level_rows"]
@@ -166,8 +165,8 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _level_points = _search_points = _unbound
-_choose = _converged = _commit = _chosen_terms = _integrate_row = _climb_steps = _unbound
+_newton_points = _level_points = _unbound
+_twist_pass = _converged = _commit = _integrate_row = _climb_steps = _unbound
 
 
 @_per_row
@@ -229,24 +228,18 @@ def _level_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 break
             # (``search`` None, a call without strategies: the choice is not compiled)
             if search is not None and not chosen and p + 1 == twist_pass:
-                (horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref, twist_lo, twist_hi,
-                 grid, stencils, kind, fit_alpha_lo, fit_alpha_hi) = search
                 # (a candidate's fuel flow is that of its own thrust: none given)
-                best = _choose(xs, rs, jac, d[GAMMA], d, unknown, constants, tables,
-                               fit_alpha_lo, fit_alpha_hi, tas[a:b], ratio[a:b],
-                               tail[a:b], cross[a:b], np.zeros(nn), per_search[:, a:b],
-                               horner, n_twist, p_alpha, mach_lo, mach_hi, twist_ref,
-                               twist_lo, twist_hi, grid, stencils, kind, engine)
-                terms = _chosen_terms(best, d[kernel.MACH], search, np.empty(nn))
-                chosen = choose_row[i]  # (True: a bool, not the literal, for the solver's
-                xs, rs, cv, it, ins, jac = _newton_points(  # one signature)
-                    xs, d, unknown, max_step, tol, max_iter, constants, tables, chosen, terms,
-                    fit_alpha_lo, fit_alpha_hi, configured, config)
+                chosen = choose_row[i]
+                best, gg, xs, rs, cv, it, ins, jac = _twist_pass(
+                    xs, rs, jac, d[GAMMA], d, unknown, max_step, tol, max_iter, constants,
+                    tables, configured, config, tas[a:b], ratio[a:b], tail[a:b], cross[a:b],
+                    np.zeros(nn), per_search[:, a:b], d[MACH], search, engine, chosen,
+                    np.empty(nn))
                 if not cv.all():
                     state[i] = 2
                     break
-                flown, gg = chosen, terms
-                a_lo, a_hi = fit_alpha_lo, fit_alpha_hi
+                flown = chosen
+                a_lo, a_hi = search[11], search[12]  # (the fit's α range)
                 row_twist[:] = best
             # the engine state of each node's thrust (outside a rating's table: numpy's error)
             for j in range(nn):
