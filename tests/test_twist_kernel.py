@@ -1,13 +1,14 @@
 """The compiled twist search (perfbox.trim.twist_kernel) against the numpy search.
 
 The numpy search of perfbox.trim.twist.optimise_twist is the reference: the compiled one
-evaluates the same candidates in the same order, each by the same Newton correction of
-the same residuals, and keeps the first of the smallest objectives. A candidate's
-objective can differ between the two by rounding only (the residuals are formed from the
-same table values in the same order, measured identical on the CRJ700 with numba 0.68.1
-and numpy 2.4 on x86-64), so the chosen twists must agree to 1e-9 deg: far below the
-0.01 deg the last stencil resolves, and above any rounding of the vertex arithmetic
-(~1e-14 deg). A disagreement beyond it is a different candidate chosen.
+evaluates the same candidates in the same order and keeps the first of the smallest
+objectives. The numpy search forms each candidate's residuals and their Newton correction;
+the compiled one forms the correction once per point as the polynomial in the twist that it
+is (perfbox.trim.twist_kernel._third_polynomial) and evaluates it per candidate. A
+candidate's objective therefore differs between the two by rounding only, so the chosen
+twists must agree to 1e-9 deg: far below the 0.01 deg the last stencil resolves, and above
+any rounding of the vertex arithmetic (~1e-14 deg). A disagreement beyond it is a different
+candidate chosen, or a correction that is not the polynomial.
 """
 
 from __future__ import annotations

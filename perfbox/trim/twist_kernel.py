@@ -7,10 +7,13 @@ code that numba compiles: the same 9-point grid, parabola through the best grid 
 and its neighbours, three parabolic refinements on the stencils of
 :data:`~perfbox.trim.twist.REFINE_STENCILS_DEG` and the final vertex, the best candidate
 seen winning (the first of equal ones). A candidate's objective is that of
-:func:`perfbox.trim.twist.objective`, its residuals those of the compiled trim kernel
-(:mod:`perfbox.trim.kernel`) with the winglet terms of
-:meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms` formed for the
-point's Mach and the candidate's twist in their order of operations.
+:func:`perfbox.trim.twist.objective`. Its Newton correction is linear in the trim's
+residuals, which are linear in the winglet increments, themselves polynomials in the twist
+at the solved α (:meth:`~perfbox.aircraft.winglet.correction.WingletFit.twist_terms`): so
+the corrected third unknown is a polynomial in the twist, whose coefficients are formed
+once per point from the compiled trim kernel's residuals (:mod:`perfbox.trim.kernel`),
+and each candidate evaluates it (:func:`_third_polynomial`). The numpy search forms every
+candidate's residuals and correction anew; the two differ by rounding.
 
 It covers what the trim kernel covers (:func:`applies`): γ or dV/dt as the third
 unknown (a climb, an acceleration, an idle descent), and the thrust (level flight),
@@ -39,6 +42,7 @@ from perfbox.aircraft.winglet.correction import WingletFit
 from perfbox.tables import compiled, grid_kernel
 from perfbox.trim import kernel
 from perfbox.trim.balance import Problem, Unknown
+from perfbox.units import DEG
 
 if TYPE_CHECKING:
     from perfbox.aircraft.model import Aircraft
@@ -172,8 +176,8 @@ _EMPTY = _Engine(1.0, engine_kernel.ThrustPack([np.zeros(2)] * 3, np.zeros(2),
 # ------------------------------------------------------------------ compiling
 _per_point = compiled.PerPoint()  # the per-point functions, compiled on first use
 _driver: Callable[..., Any] | None = None
-_INLINE = ("_vertex", "_objective", "_candidate")
-_FROM_KERNEL = ("_table_values", "_winglet", "_angles", "_combined", "_state", "_residual",
+_INLINE = ("_vertex", "_objective", "_third_at", "_third_polynomial")
+_FROM_KERNEL = ("_table_values", "_angles", "_combined", "_state", "_residual",
                 "_newton_step")
 """The compiled trim kernel's functions the search calls (inlined into it)."""
 _FROM_GRID = ("_locate_one", "_blend")
@@ -191,7 +195,6 @@ def _compiled() -> Callable[..., Any]:
         engine_kernel._compiled()
         winglet_kernel._compiled()
         imported = {name: getattr(kernel, name) for name in _FROM_KERNEL}
-        imported["_terms"] = winglet_kernel._terms
         imported["_mach_rows"] = winglet_kernel._mach_rows
         imported.update({name: getattr(grid_kernel, name) for name in _FROM_GRID})
         imported.update({name: getattr(engine_kernel, name) for name in _FROM_ENGINE})
@@ -201,12 +204,12 @@ def _compiled() -> Callable[..., Any]:
 
 
 # the plain functions until _compiled
-_table_values, _winglet = kernel._table_values, kernel._winglet
+_table_values = kernel._table_values
 _angles, _combined = kernel._angles, kernel._combined
 _state, _residual, _newton_step = kernel._state, kernel._residual, kernel._newton_step
 _locate_one, _blend = grid_kernel._locate_one, grid_kernel._blend
 _thrust_nodes, _n1_in_nodes = engine_kernel._thrust_nodes, engine_kernel._n1_in_nodes
-_terms, _mach_rows = winglet_kernel._terms, winglet_kernel._mach_rows
+_mach_rows = winglet_kernel._mach_rows
 
 
 # ------------------------------------------------------------------ per point
@@ -245,47 +248,71 @@ def _objective(code: int, kind: int, unknown: int, third: float, ci: float, gs0:
 
 
 @_per_point
-def _candidate(twist: float, k: int, q: FloatArray, g: FloatArray, n_twist: int,
-               p_alpha: int, twist_ref: float, twist_lo: float, twist_hi: float,
-               alpha_lo: float, alpha_hi: float, clean: tuple[Any, ...],
-               angles: tuple[float, float, float, float], state: tuple[Any, ...],
-               x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
-               unknown: int, constants: FloatArray, kind: int, per_point: FloatArray,
-               cos_gamma0: float, engine_count: float, fuel: tuple[Any, ...]) -> float:
-    """The objective of one candidate twist [deg] at point ``k``.
+def _third_polynomial(k: int, q: FloatArray, n_twist: int, p_alpha: int, alpha_lo: float,
+                      alpha_hi: float, clean: tuple[Any, ...],
+                      angles: tuple[float, float, float, float], state: tuple[Any, ...],
+                      x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatArray,
+                      constants: FloatArray, coeffs: FloatArray) -> float:
+    """The third unknown after one Newton correction from the solved trim ``x0`` of point
+    ``k``, as a polynomial in the twist offset x [deg]: returns its constant term and fills
+    ``coeffs[j]`` with the coefficient of x^(j+1) (j < ``n_twist``).
 
-    The winglet terms at the point's Mach polynomials ``q`` and this twist (into
-    ``g``, the steps of ``WingletFit.twist_terms``); the residuals of the
-    solved trim ``x0`` with them, from the point's table values ``clean``
-    (:func:`perfbox.trim.kernel._table_values`, which do not depend on the twist) and
-    its ``angles`` and ``state`` (:func:`perfbox.trim.kernel._angles`,
-    :func:`perfbox.trim.kernel._state`); one Newton correction; then :func:`_objective`
-    (``cos_gamma0`` = cos γ of the solved trim); with the thrust unknown, the fuel flow
-    of the corrected thrust (:func:`_fuel_flow_at` with the arguments ``fuel``, the
-    point's thrust at the N1 nodes first)
+    A candidate's correction is exactly this polynomial: the winglet terms are polynomials
+    in x with no constant term (``WingletFit.twist_terms``: Horner over the twist powers
+    of the point's Mach polynomials ``q``), the increments ΔC_L, ΔC_D, ΔC_M are linear in
+    the terms at the solved α (clipped to the fit's range and continued along the
+    tangent, as :func:`perfbox.trim.kernel._winglet`), the coefficients about the CG and
+    the residuals linear in the increments (:func:`perfbox.trim.kernel._combined`,
+    :func:`perfbox.trim.kernel._residual`), and the correction linear in the residuals
+    (the Jacobian of the solved trim). So each candidate costs a polynomial's value
+    instead of the residuals and the correction formed again; the two differ by
+    rounding.
     """
-    x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
-         ) - twist_ref
-    _terms(q, x, n_twist, p_alpha, g, 0)
-    alpha = x0[0, k]
-    d_cl, d_cd, d_cm = _winglet(g, 0, alpha, alpha_lo, alpha_hi)[:3]
-    cl, cd, _, cm_cg = _combined(constants, clean[0] + d_cl, clean[2] + d_cd,
-                                 clean[4] + d_cm, clean[8], clean[10], angles,
-                                 data[_CG, k])[:4]
-    r = _residual(state, data[_WEIGHT, k], data[_QS, k], cl, cd, cm_cg)
+    w, qs = data[_WEIGHT, k], data[_QS, k]
+    cl, cd, _, cm_cg, dx = _combined(constants, clean[0], clean[2], clean[4], clean[8],
+                                     clean[10], angles, data[_CG, k])
+    r = _residual(state, w, qs, cl, cd, cm_cg)
     j = ((jac[0, 0, k], jac[0, 1, k], jac[0, 2, k]), (jac[1, 0, k], jac[1, 1, k], jac[1, 2, k]),
          (jac[2, 0, k], jac[2, 1, k], jac[2, 2, k]))
-    step = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))
-    third = x0[2, k] + step[2]
-    wf = per_point[6, k]
-    if unknown == 2:  # the thrust: the fuel flow of its N1
-        (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
-         f_strides, f_offsets, f_stack, scratch) = fuel
-        wf = engine_count * _fuel_flow_at(third / engine_count, thrust_nodes, n1_nodes,
-                                          fuel_at, fuel_clip, f_grids, f_starts, f_sizes,
-                                          f_inv_h, f_strides, f_offsets, f_stack, scratch)
-    return _objective(int(per_point[0, k]), kind, unknown, third, per_point[1, k],
-                      per_point[2, k], per_point[3, k], per_point[4, k], cos_gamma0, wf)
+    base = _newton_step(j, (r[0] - r0[0, k], r[1] - r0[1, k], r[2] - r0[2, k]))[2]
+    # the correction per unit ΔC_L, ΔC_D, ΔC_M (their residuals' partial derivatives)
+    ca, sa = angles[2], angles[3]
+    per_cl = _newton_step(j, (0.0, qs / w, dx * ca))[2]
+    per_cd = _newton_step(j, (-qs / w, 0.0, dx * sa))[2]
+    per_cm = _newton_step(j, (0.0, 0.0, 1.0))[2]
+    # the α weights of the terms: a^l, and along the tangent outside the fit's range
+    alpha_deg = x0[0, k] * (1.0 / DEG)
+    a = min(max(alpha_deg, alpha_lo), alpha_hi)
+    ext = alpha_deg - a
+    for jj in range(n_twist):
+        total = 0.0
+        for c in range(3):
+            per = per_cl if c == 0 else (per_cd if c == 1 else per_cm)
+            row = (c * n_twist + jj) * (p_alpha + 1)
+            value = 0.0
+            power = 1.0  # a^l
+            below = 0.0  # a^(l-1)
+            for l in range(p_alpha + 1):
+                value += q[row + l] * (power + ext * l * below)
+                below = power
+                power *= a
+            total += per * value
+        coeffs[jj] = total
+    return x0[2, k] + base
+
+
+@_per_point
+def _third_at(twist: float, coeffs: FloatArray, n_twist: int, twist_ref: float,
+              twist_lo: float, twist_hi: float, third0: float) -> float:
+    """The third unknown after one Newton correction at a candidate twist [deg]: the
+    polynomial of :func:`_third_polynomial` (``third0``, ``coeffs``) at the twist's offset,
+    the twist clipped to the fit's range."""
+    x = (twist_lo if twist < twist_lo else (twist_hi if twist > twist_hi else twist)
+         ) - twist_ref
+    acc = coeffs[n_twist - 1]
+    for j in range(n_twist - 2, -1, -1):
+        acc = acc * x + coeffs[j]
+    return third0 + acc * x
 
 
 @_per_point
@@ -381,7 +408,7 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
     out = np.empty(n)
     q = np.empty(horner.shape[0])
     powers = np.empty(horner.shape[1])
-    g = np.zeros((p_alpha + 1, 3, 1))
+    coeffs = np.empty(n_twist)
     n_grid, n_stages = grid.size, stencils.size
     values = np.empty(n_grid)
     centre = half = 0.0
@@ -392,9 +419,6 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
     fuel_at = np.empty(4)
     fuel_clip = np.ones(4, dtype=np.bool_)
     scratch = np.empty(8 + 2 * f_offsets.size)
-    # (one argument: a call of more than 30 compiles to a *args call, which is not inlined)
-    fuel = (thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids, f_starts, f_sizes, f_inv_h,
-            f_strides, f_offsets, f_stack, scratch)
     for k in range(n):
         # the point's Mach polynomial of every (coefficient, twist power, α power)
         mach_point = data[_MACH, k]
@@ -404,7 +428,10 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
         clean = _table_values(tables, constants, x0[0, k], x0[1, k], mach_point)
         angles = _angles(clean[6], x0[0, k])
         state = _state(x0[0, k], x0[2, k], data, k, unknown, constants)
+        third0 = _third_polynomial(k, q, n_twist, p_alpha, alpha_lo, alpha_hi, clean, angles,
+                                   state, x0, r0, jac, data, constants, coeffs)
         cos_gamma0 = math.cos(per_point[5, k])
+        code, fuel_flow = int(per_point[0, k]), per_point[6, k]
         if unknown == 2:
             _thrust_nodes(per_point[7, k], mach_point, per_point[8, k], e_grids, e_sizes,
                           e_values, n1_nodes.size, thrust_nodes)
@@ -424,10 +451,16 @@ def _search_points(x0: FloatArray, r0: FloatArray, jac: FloatArray, data: FloatA
                 x = xs[i] = centre + (i - 1.0) * half
             else:
                 x = vertex
-            f = _candidate(x, k, q, g, n_twist, p_alpha, twist_ref, twist_lo, twist_hi,
-                           alpha_lo, alpha_hi, clean, angles, state, x0, r0, jac, data,
-                           unknown, constants, kind, per_point, cos_gamma0, engine_count,
-                           fuel)
+            # the candidate's objective: its trim by one Newton correction, with the thrust
+            # unknown the fuel flow of its thrust's N1
+            third = _third_at(x, coeffs, n_twist, twist_ref, twist_lo, twist_hi, third0)
+            wf = fuel_flow
+            if unknown == 2:
+                wf = engine_count * _fuel_flow_at(
+                    third / engine_count, thrust_nodes, n1_nodes, fuel_at, fuel_clip, f_grids,
+                    f_starts, f_sizes, f_inv_h, f_strides, f_offsets, f_stack, scratch)
+            f = _objective(code, kind, unknown, third, per_point[1, k], per_point[2, k],
+                           per_point[3, k], per_point[4, k], cos_gamma0, wf)
             if e == 0 or f < best_f:  # the first of the smallest
                 best_x, best_f = x, f
             if e < n_grid:
