@@ -17,7 +17,7 @@ import re
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 import pandas as pd
@@ -148,41 +148,125 @@ def write_results_csv(path: Path, frames: Iterable[pd.DataFrame]) -> Path:
     time, atomically (a temporary file beside it, then ``os.replace``). With pyarrow
     the rows are formatted by ``pyarrow.csv`` (text quoted; floats round-trip
     exactly, as with pandas), else by ``DataFrame.to_csv``."""
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    temporary = Path(name)
+    stream = _CsvStream(path)
     try:
-        with os.fdopen(fd, "wb") as handle:
-            if importlib.util.find_spec("pyarrow") is not None:
-                _arrow_csv(handle, frames)
-            else:
-                for k, frame in enumerate(frames):
-                    handle.write(frame.to_csv(index=False, header=k == 0,
-                                              lineterminator="\n").encode("utf-8"))
-            handle.flush()
-            os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)
-        os.replace(temporary, path)
+        for frame in frames:
+            stream.write(frame)
+        stream.commit()
     except BaseException:
-        temporary.unlink(missing_ok=True)
+        stream.discard()
         raise
     return path
 
 
-def _arrow_csv(handle: BinaryIO, frames: Iterable[pd.DataFrame]) -> None:
-    import pyarrow as pa  # the optional ``parquet`` extra
-    import pyarrow.csv as pa_csv
+class _CsvStream:
+    """A CSV file written a frame at a time into a temporary file beside ``path`` (its
+    header from the first frame, the later frames in its columns' types), then moved to
+    ``path`` at once (:meth:`commit`) or removed (:meth:`discard`)."""
 
-    writer = None
-    for frame in frames:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        self.temporary = Path(name)
+        self.handle: BinaryIO | None = os.fdopen(fd, "wb")
+        self.columns: list[str] | None = None
+        self._arrow = importlib.util.find_spec("pyarrow") is not None
+        self._writer: Any = None
+        self._schema: Any = None
+
+    def write(self, frame: pd.DataFrame) -> None:
+        assert self.handle is not None
+        first = self.columns is None
+        if first:
+            self.columns = list(frame.columns)
+        if not self._arrow:
+            self.handle.write(frame.to_csv(index=False, header=first,
+                                           lineterminator="\n").encode("utf-8"))
+            return
+        import pyarrow as pa  # the optional ``parquet`` extra
+        import pyarrow.csv as pa_csv
+
         table = pa.Table.from_pandas(frame, preserve_index=False)
-        if writer is None:
-            writer = pa_csv.CSVWriter(handle, table.schema)
-            schema = table.schema
-        writer.write_table(table.cast(schema, safe=False))
-    if writer is not None:
-        writer.close()
+        if self._writer is None:
+            self._writer = pa_csv.CSVWriter(self.handle, table.schema)
+            self._schema = table.schema
+        self._writer.write_table(table.cast(self._schema, safe=False))
+
+    def commit(self) -> None:
+        """Finish the file and move it to :attr:`path` (with the umask's permissions)."""
+        assert self.handle is not None
+        if self._writer is not None:
+            self._writer.close()
+        self.handle.flush()
+        os.fsync(self.handle.fileno())
+        self.handle.close()
+        self.handle = None
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.temporary, 0o666 & ~umask)
+        os.replace(self.temporary, self.path)
+
+    def discard(self) -> None:
+        """Close and remove the temporary file (nothing is written to :attr:`path`)."""
+        if self.handle is not None:
+            try:
+                self.handle.close()
+            finally:
+                self.handle = None
+        self.temporary.unlink(missing_ok=True)
+
+
+class ResultsCsv:
+    """``results.csv`` written while a study runs: each compared chunk as it comes
+    (:meth:`add`), in scenario order (a chunk that comes early waits for those before
+    it), so that the finished run only moves the file into place (:meth:`commit`)
+    instead of reading every chunk back to write it.
+
+    :meth:`ready` tells whether the file holds every chunk, all in the same columns (a
+    chunk recorded as failed lacks some: then the run writes the file from its chunks,
+    reindexed to the widest, with :func:`write_results_csv`).
+    """
+
+    def __init__(self, path: Path, firsts: Iterable[int]) -> None:
+        self.path = path
+        self._order = list(firsts)
+        self._next = 0  # the position in ``_order`` of the next chunk to write
+        self._waiting: dict[int, pd.DataFrame] = {}
+        self._stream: _CsvStream | None = _CsvStream(path)
+        self._uniform = True
+
+    def add(self, first: int, frame: pd.DataFrame) -> None:
+        """Take the compared chunk starting at scenario ``first`` (a row per run)."""
+        if self._stream is None:
+            return
+        self._waiting[first] = frame
+        while self._next < len(self._order) and self._order[self._next] in self._waiting:
+            chunk = self._waiting.pop(self._order[self._next])
+            columns = self._stream.columns
+            if columns is not None and list(chunk.columns) != columns:
+                self._uniform = False
+                self.discard()
+                return
+            self._stream.write(chunk.reset_index(drop=True))
+            self._next += 1
+
+    def ready(self) -> bool:
+        """Whether every chunk is written, all in the same columns (those of the results:
+        a chunk in other columns discards the file, :meth:`add`)."""
+        return self._stream is not None and self._uniform and self._next == len(self._order)
+
+    def commit(self) -> None:
+        """Move the finished file to :attr:`path` (atomically)."""
+        assert self._stream is not None
+        self._stream.commit()
+        self._stream = None
+
+    def discard(self) -> None:
+        """Remove the temporary file; :meth:`add` then keeps nothing."""
+        if self._stream is not None:
+            self._stream.discard()
+            self._stream = None
+        self._waiting.clear()
 
 
 ANALYSIS_FIGURES = ("strategy_distributions", "convergence", "sensitivity")

@@ -17,7 +17,7 @@ from perfbox.plots.figures import render_pngs
 from perfbox.studies import analysis as uncertainty
 from perfbox.studies import render, report
 from perfbox.studies.analysis import Analysis
-from perfbox.studies.outputs import FIGURE_RECORD, HISTORIES, write_results_csv
+from perfbox.studies.outputs import FIGURE_RECORD, HISTORIES, ResultsCsv, write_results_csv
 from perfbox.studies.report import Metric, metrics_for
 from perfbox.studies.sampling import (
     Study,
@@ -64,6 +64,10 @@ class StudyResult:
     workers : int
         Processes that draw the figures (:func:`perfbox.plots.figures.render_pngs`;
         1: one after the other in this process).
+    written : ResultsCsv or None
+        ``results.csv`` as the run wrote it while the chunks came, which :meth:`write`
+        moves into place (once, into the run's own directory) instead of writing it
+        from the chunks.
     """
 
     study: Study
@@ -81,6 +85,7 @@ class StudyResult:
     twist_limit: pd.DataFrame | None = field(repr=False, default=None)
     delay: pd.DataFrame | None = field(repr=False, default=None)
     workers: int = 1
+    written: ResultsCsv | None = field(repr=False, default=None, compare=False)
 
     @cached_property
     def results(self) -> pd.DataFrame:
@@ -144,7 +149,12 @@ class StudyResult:
         ``report.html`` into ``out`` (each atomically)."""
         directory = Path(out)
         directory.mkdir(parents=True, exist_ok=True)
-        write_results_csv(directory / "results.csv", self.iter_results())
+        written = self.written
+        if (written is not None and written.ready()
+                and written.path.resolve() == (directory / "results.csv").resolve()):
+            written.commit()  # written as the chunks came
+        else:
+            write_results_csv(directory / "results.csv", self.iter_results())
         report.write_csv(self.summary, directory / "summary.csv")
         if self.analysis is not None:
             report.write_csv(self.analysis.intervals, directory / "intervals.csv")

@@ -80,6 +80,7 @@ from perfbox.studies.flights import FlyBatch, flight_frame, flight_options
 from perfbox.studies.outputs import (
     FLIGHT_OUTPUTS,
     HISTORIES,
+    ResultsCsv,
     _load_chunk,
     _prepare,
     stored_chunk,
@@ -343,30 +344,40 @@ def _execute(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
              n: int, directory: Path | None, progress: Progress | None, workers: int = 1,
              executor: str = "local", scheduler: str | None = None) -> StudyResult:
     """Fly the chunks (reusing the stored ones), compare, report (see :func:`run_study`)."""
-    columns, chunks, kept = _collect(definition, aircraft, fly_batch, sampler, n, directory,
-                                     progress, workers, executor, scheduler)
-    notes: list[str] = []
-    histories = _example_histories(fly_batch, aircraft, definition, sampler, columns,
-                                   directory, notes, kept=kept)
-    sampler.release()  # every scenario is drawn: the Latin hypercube's memory is freed
-    tables = _tables_and_figures(definition, columns, histories, notes)
-    # The result columns are freed before the final files are written and the figures
-    # drawn (in processes forked from this one): the figures hold what they draw.
-    del columns
-    result = StudyResult(study=definition, chunks=chunks, n_scenarios=n, histories=histories,
-                         out=directory, notes=tuple(notes), workers=workers, **tables)
-    if directory is not None:
-        result.write(directory)
-    return result
+    results = (None if directory is None else
+               ResultsCsv(directory / "results.csv", range(0, n, definition.run.chunk_size)))
+    try:
+        columns, chunks, kept = _collect(definition, aircraft, fly_batch, sampler, n,
+                                         directory, progress, workers, executor, scheduler,
+                                         results)
+        notes: list[str] = []
+        histories = _example_histories(fly_batch, aircraft, definition, sampler, columns,
+                                       directory, notes, kept=kept)
+        sampler.release()  # every scenario is drawn: the Latin hypercube's memory is freed
+        tables = _tables_and_figures(definition, columns, histories, notes)
+        # The result columns are freed before the final files are written and the figures
+        # drawn (in processes forked from this one): the figures hold what they draw.
+        del columns
+        result = StudyResult(study=definition, chunks=chunks, n_scenarios=n,
+                             histories=histories, out=directory, notes=tuple(notes),
+                             workers=workers, written=results, **tables)
+        if directory is not None:
+            result.write(directory)
+        return result
+    finally:
+        if results is not None:
+            results.discard()  # (nothing left once written)
 
 
 def _collect(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: ScenarioSampler,
              n: int, directory: Path | None, progress: Progress | None, workers: int,
-             executor: str, scheduler: str | None
+             executor: str, scheduler: str | None, results: ResultsCsv | None = None
              ) -> tuple[ResultColumns, Callable[[], Iterator[pd.DataFrame]],
                         Mapping[int, pd.DataFrame]]:
     """Fly the chunks and keep their columns; return them, the results' chunks in scenario
-    order (read back from ``directory``, else held) and the histories kept by run id."""
+    order (read back from ``directory``, else held) and the histories kept by run id.
+    ``results`` takes each compared chunk as it comes (``results.csv`` written on the
+    way)."""
     metrics = study_metrics(definition)
     sampler.prepare()  # a Latin hypercube is drawn before the columns take their memory
     collector = Collector(n, definition.strategies, definition.reference, metrics,
@@ -379,6 +390,8 @@ def _collect(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
     def on_chunk(first: int, frame: pd.DataFrame, stored: bool) -> None:
         compared = collector.add(first, frame)
         firsts.append(first)
+        if results is not None:
+            results.add(first, compared)
         if len(compared.columns) > len(widest):
             widest[:] = list(compared.columns)
         if not stored:
