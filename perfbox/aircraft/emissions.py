@@ -45,6 +45,7 @@ import numpy.typing as npt
 from perfbox import coerce
 from perfbox.atmosphere import pressure, temperature
 from perfbox.atmosphere.constants import P0, T0
+from perfbox.atmosphere.kernels import _p, _t_std
 from perfbox.errors import EnvelopeError, TableError
 from perfbox.tables.loading import read_toml
 from perfbox.units import FT
@@ -230,6 +231,13 @@ def bffm2(
     m = coerce.real_array("mach", mach)
     t = np.asarray(temperature(h, isa_dev=coerce.real_array("isa_dev_K", isa_dev_K)), float)
     p = np.asarray(pressure(h), dtype=float)
+    return _bffm2(data, wf, m, t, p, phi)
+
+
+def _bffm2(data: EmissionsData, wf: FloatArray, m: FloatArray, t: FloatArray, p: FloatArray,
+           phi: Any) -> dict[str, FloatArray]:
+    """:func:`bffm2` of checked arrays: fuel flow per engine [kg/s] > 0, Mach, the ambient
+    temperature [K] and pressure [Pa], relative humidity [-] in [0, 1]."""
     theta, delta = t / T0, p / P0
     wff = wf / delta * theta ** 3.8 * np.exp(0.2 * m * m)
     rei = reference_indices(data, wff)
@@ -247,6 +255,28 @@ def fuel_indices(data: EmissionsData | None) -> dict[str, float]:
     so2 = (SO2_PER_SULPHUR * FUEL_SULPHUR_PPM * 1e-6 if data is None else
            data.ei_so2_kg_per_kg)
     return {"co2": EI_CO2_KG_PER_KG, "h2o": EI_H2O_KG_PER_KG, "so2": float(so2)}
+
+
+def flown_indices(data: EmissionsData | None, fuel_flow_kgps: FloatArray,
+                  altitude_ft: FloatArray, mach: FloatArray, isa_dev_K: FloatArray,
+                  relative_humidity: float) -> dict[str, FloatArray]:
+    """:func:`emission_indices` at flown nodes, whose altitudes [ft], Mach numbers and ΔISA
+    [K] the flight has checked (flat arrays of one size; the relative humidity [-] in
+    [0, 1]): the same values without the argument checks, the atmosphere's kernels
+    called directly."""
+    n = fuel_flow_kgps.size
+    out = {s: np.full(n, value) for s, value in fuel_indices(data).items()}
+    ok = np.isfinite(fuel_flow_kgps) & (fuel_flow_kgps > 0)
+    g = {s: np.full(n, np.nan) for s in ("nox", "co", "hc")}
+    if data is not None and np.any(ok):
+        h = altitude_ft[ok] * FT
+        ei = _bffm2(data, fuel_flow_kgps[ok], mach[ok], _t_std(h) + isa_dev_K[ok], _p(h),
+                    np.asarray(relative_humidity, dtype=float))
+        for s in g:
+            g[s][ok] = ei[s]
+    for s in ("nox", "co", "hc"):
+        out[s] = g[s] * 1e-3
+    return out
 
 
 def emission_indices(

@@ -27,7 +27,7 @@ from perfbox.aircraft.emissions import (
     RELATIVE_HUMIDITY,
     SPECIES,
     EmissionsData,
-    emission_indices,
+    flown_indices,
     fuel_indices,
 )
 from perfbox.flight.sequence import COLUMNS, History
@@ -86,7 +86,7 @@ class EmissionsHistory(History):
         self.engine_count = max(int(engine_count), 1)
         self.isa_dev_K = np.asarray(isa_dev_K, dtype=float)
         self.relative_humidity = relative_humidity
-        self.totals = {s: np.zeros(n) for s in BFFM2_SPECIES}
+        self.totals = np.zeros((len(BFFM2_SPECIES), n))  # (species, scenarios) [kg]
         self.node_chunks: list[FloatArray] = []
         self.node_final: dict[int, FloatArray] = {}
         self._pending: list[_Segment] = []
@@ -104,46 +104,51 @@ class EmissionsHistory(History):
         super().record(sw, fuel0)
 
     def _evaluate(self) -> None:
-        """The indices at every recorded node in one evaluation, then each segment's
-        emitted masses in the order flown (the totals run on from segment to segment)."""
+        """The indices at every recorded node in one evaluation, then the emitted masses
+        of every recorded segment in one integration (:meth:`_integrate`)."""
         pending, self._pending = self._pending, []
         if not pending:
             return
         ids = np.concatenate([p.ids for p in pending])
-        ei_all = emission_indices(
-            self.data, fuel_flow_kgps=np.concatenate([p.fuel_flow for p in pending]),
-            altitude_ft=np.concatenate([p.altitude_ft for p in pending]),
-            mach=np.concatenate([p.mach for p in pending]), isa_dev_K=self.isa_dev_K[ids],
-            relative_humidity=self.relative_humidity)
-        offset = 0
-        for p in pending:
-            size = p.ids.size
-            ei = {s: ei_all[s][offset:offset + size] for s in BFFM2_SPECIES}
-            offset += size
-            self._integrate(p, ei)
+        ei_all = flown_indices(
+            self.data, np.concatenate([p.fuel_flow for p in pending]),
+            np.concatenate([p.altitude_ft for p in pending]),
+            np.concatenate([p.mach for p in pending]), self.isa_dev_K[ids],
+            self.relative_humidity)
+        self._integrate(pending, ids, np.stack([ei_all[s] for s in BFFM2_SPECIES]))
 
-    def _integrate(self, p: _Segment, ei: dict[str, FloatArray]) -> None:
-        """One segment's emitted masses by the trapezoidal rule over its fuel burned (the
-        species side by side: the rows of (species, nodes) arrays)."""
-        r, k, ids = p.rows, p.cols, p.ids
-        same = np.zeros(r.size, dtype=bool)
-        same[1:] = r[1:] == r[:-1]
-        dm = np.diff(p.burned)
-        ends = np.append(np.flatnonzero(~same)[1:] - 1, r.size - 1)
-        e = np.stack([ei[s] for s in BFFM2_SPECIES])
+    def _integrate(self, pending: list[_Segment], ids: npt.NDArray[np.intp],
+                   e: FloatArray) -> None:
+        """The segments' emitted masses by the trapezoidal rule over the fuel burned, in
+        the order flown: ``e`` (species, nodes) holds the indices at the segments' nodes
+        one after the other (``ids`` their scenarios). Each row of a segment is summed on
+        its own, node by node; the totals run on from segment to segment."""
+        offsets = np.cumsum([0, *(p.ids.size for p in pending)])
+        # the segments' rows one after the other (numbered apart), each row's nodes in turn
+        first_row = np.cumsum([0, *(p.shape[0] for p in pending)])
+        rows = np.concatenate([p.rows + first_row[j] for j, p in enumerate(pending)])
+        same = np.zeros(rows.size, dtype=bool)
+        same[1:] = rows[1:] == rows[:-1]  # (a row's first node starts at 0)
+        dm = np.diff(np.concatenate([p.burned for p in pending]))
         inc = np.zeros(e.shape)
         inc[:, 1:] = 0.5 * (e[:, 1:] + e[:, :-1]) * dm
         inc[:, ~same] = 0.0
-        grid = np.zeros((len(BFFM2_SPECIES), *p.shape))  # (species, rows, nodes): each row
-        grid[:, r, k] = inc                               # summed on its own
-        before = np.stack([self.totals[s][ids] for s in BFFM2_SPECIES])
-        cum = before + np.cumsum(grid, axis=2)[:, r, k]
-        for j, s in enumerate(BFFM2_SPECIES):
-            self.totals[s][ids[ends]] = cum[j, ends]
+        last = np.append(np.flatnonzero(~same)[1:] - 1, rows.size - 1)  # each row's end
+        ends = np.searchsorted(offsets, last, side="right") - 1  # (their segments)
+        cum = np.empty(e.shape)
+        totals = self.totals
+        for j, p in enumerate(pending):  # segment after segment, the totals running on
+            at = slice(offsets[j], offsets[j + 1])
+            grid = np.zeros((len(BFFM2_SPECIES), *p.shape))  # (species, rows, nodes)
+            grid[:, p.rows, p.cols] = inc[:, at]
+            cum[:, at] = totals[:, ids[at]] + np.cumsum(grid, axis=2)[:, p.rows, p.cols]
+            final = last[ends == j]
+            totals[:, ids[final]] = cum[:, final]
         if self.enabled:
             values = np.concatenate((1e3 * e, cum)).T
-            self.node_chunks.append(values[p.inner])
-            for j in np.flatnonzero(~p.inner):
+            inner = np.concatenate([p.inner for p in pending])
+            self.node_chunks.append(values[inner])
+            for j in np.flatnonzero(~inner):
                 self.node_final[int(ids[j])] = values[j]
 
     def extra_columns(self) -> tuple[str, ...]:
@@ -170,7 +175,7 @@ class EmissionsHistory(History):
         ei = fuel_indices(self.data)
         out: dict[str, Any] = {f"{s}_kg": ei[s] * np.asarray(fuel_kg, dtype=float)
                                for s in ("co2", "h2o", "so2")}
-        for s in BFFM2_SPECIES:
-            out[f"{s}_kg"] = self.totals[s].copy() if self.data is not None else np.full(
+        for j, s in enumerate(BFFM2_SPECIES):
+            out[f"{s}_kg"] = self.totals[j].copy() if self.data is not None else np.full(
                 self.n, np.nan)
         return out

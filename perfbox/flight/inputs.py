@@ -148,6 +148,8 @@ def real_column(name: str, values: Any) -> tuple[FloatArray, npt.NDArray[np.bool
     number (a string, a complex, a list, a bool) is NaN with the message naming
     the column and the cell.
     """
+    if isinstance(values, pd.Series) and isinstance(values.dtype, np.dtype):
+        values = values.to_numpy()  # the same array, at a fraction of np.asarray's cost
     kind = getattr(values, "dtype", np.dtype(object)).kind
     if kind in "iuf":  # a numeric column: no cell to inspect
         floats = np.asarray(values, dtype=float)
