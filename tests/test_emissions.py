@@ -21,6 +21,8 @@ from perfbox.aircraft.emissions import (
     EI_CO2_KG_PER_KG,
     EmissionsData,
     bffm2,
+    emission_indices,
+    flown_indices,
     load_emissions,
     reference_indices,
     saturation_vapour_pressure_Pa,
@@ -150,6 +152,26 @@ def test_bffm2_broadcasts_and_refuses_bad_input(data) -> None:
     with pytest.raises(TableError, match="fuel_flow_kgps"):
         EmissionsData(source="x", fuel_flow_kgps=(0.3, 0.2, 0.4, 0.5), ei_nox_g_per_kg=NOX,
                       ei_co_g_per_kg=CO, ei_hc_g_per_kg=HC)
+
+
+@pytest.mark.parametrize("with_data", [True, False])
+def test_the_flown_nodes_indices_are_those_of_the_checked_function(data, with_data) -> None:
+    # the flight's path (no argument checks) against the public function, bit for bit,
+    # over the envelope, with the nodes a flight cannot burn at (NaN, zero fuel flow)
+    rng = np.random.default_rng(7)
+    n = 400
+    wf = rng.uniform(0.05, 0.7, n)
+    wf[::37], wf[5::41] = np.nan, 0.0
+    h_ft, mach = rng.uniform(-1000.0, 41000.0, n), rng.uniform(0.2, 0.85, n)
+    isa = rng.uniform(-20.0, 20.0, n)
+    source = data if with_data else None
+    checked = emission_indices(source, fuel_flow_kgps=wf, altitude_ft=h_ft, mach=mach,
+                               isa_dev_K=isa, relative_humidity=0.6)
+    flown = flown_indices(source, wf, h_ft, mach, isa, 0.6)
+    assert set(flown) == set(checked)
+    for species, values in checked.items():
+        np.testing.assert_array_equal(flown[species], values, err_msg=species)
+    assert np.isnan(flown["nox"][::37]).all() and np.isfinite(flown["co2"]).all()
 
 
 def test_a_bad_emissions_section_is_refused(tmp_path) -> None:
