@@ -250,14 +250,16 @@ def test_killed_and_resumed_run_ends_with_identical_results(tmp_path):
 
 
 class DyingFlight(FakeFlight):
-    """Kills its worker process when a chunk holds scenario ``victim``."""
+    """Kills its worker process when a chunk holds scenario ``victim`` (never the process
+    that made it, the run's)."""
 
     def __init__(self, victim: int) -> None:
         super().__init__()
         self.victim = victim
+        self.parent = os.getpid()
 
     def __call__(self, aircraft, scenarios, **options):
-        if (scenarios.index // 3 == self.victim).any() and "histories" not in options:
+        if (scenarios.index // 3 == self.victim).any() and os.getpid() != self.parent:
             os._exit(3)
         return super().__call__(aircraft, scenarios, **options)
 

@@ -497,6 +497,18 @@ def test_a_study_flown_here_keeps_its_chunks_histories_for_the_figures():
     assert set(result.histories["strategy"]) == set(result.study.strategies)
 
 
+def test_a_study_on_the_pool_has_its_workers_send_the_example_histories_back():
+    """On two workers the chunks' own flights give the example histories too: this
+    process flies nothing (its flight function is never called), and the histories
+    are those a run in this process keeps."""
+    fly = FakeFlight()
+    result = run(small_study(), fly_batch=fly, workers=2)
+    assert fly.calls == 0
+    here = run(small_study(), fly_batch=FakeFlight())
+    pd.testing.assert_frame_equal(result.histories, here.histories)
+    assert result.histories.attrs["example"] == here.histories.attrs["example"]
+
+
 def test_a_study_of_one_chunk_flies_in_this_process_whatever_the_workers():
     """With every scenario in one chunk a pool would only start workers: the chunk is flown
     here (the flight function sees this process's id) with the same results."""

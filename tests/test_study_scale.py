@@ -315,14 +315,16 @@ def test_saltelli_blocks_are_the_saltelli_design_of_scipys_sobol_sequence():
 
 class EmittingDyingFlight(FakeFlight):
     """FakeFlight with emission totals (CO₂ = 3.16 × fuel, the others 0.01 × fuel) whose
-    worker dies on the chunk of scenario ``victim`` (that chunk fails twice)."""
+    worker dies on the chunk of scenario ``victim`` (that chunk fails twice; the run's own
+    process, which made it, never dies)."""
 
     def __init__(self, victim: int) -> None:
         super().__init__()
         self.victim = victim
+        self.parent = os.getpid()
 
     def __call__(self, aircraft, scenarios, **options):
-        if (scenarios.index // 3 == self.victim).any() and "histories" not in options:
+        if (scenarios.index // 3 == self.victim).any() and os.getpid() != self.parent:
             os._exit(3)
         out = super().__call__(aircraft, scenarios, **options)
         frame = out[0] if isinstance(out, tuple) else out

@@ -28,6 +28,10 @@ executor, the number of workers or the order in which chunks complete.
   count does not matter to it; Dask's nanny starts workers with one BLAS/OpenMP
   thread by default (``distributed.nanny.pre-spawn-environ``) in any case.
 
+A flight function that keeps some runs' histories for the report (the run's
+example flights) has them sent back from the pool's workers with the chunks'
+results: its ``take_kept()`` in the worker, its ``receive(kept)`` in the parent.
+
 At most ``2 × workers`` chunks are in flight, so memory stays bounded
 whatever the study's size; results reach ``on_done`` in the parent as chunks
 complete (the caller writes them and reports progress). A chunk whose task
@@ -95,8 +99,21 @@ def _exit_with_parent(parent: int) -> None:
     os._exit(1)
 
 
-def _worker_task(runs: pd.DataFrame) -> pd.DataFrame:
-    return fly_chunk(_WORKER["fly"], _WORKER["aircraft"], runs, _WORKER["study"])
+def _worker_task(runs: pd.DataFrame) -> pd.DataFrame | tuple[pd.DataFrame, Any]:
+    fly = _WORKER["fly"]
+    frame = fly_chunk(fly, _WORKER["aircraft"], runs, _WORKER["study"])
+    take = getattr(fly, "take_kept", None)  # (histories the flight function kept)
+    kept = take() if take is not None else None
+    return (frame, kept) if kept else frame
+
+
+def _received(fly: FlyBatch, result: pd.DataFrame | tuple[pd.DataFrame, Any]
+              ) -> pd.DataFrame:
+    """A worker's chunk result; histories it kept go to ``fly.receive``."""
+    if isinstance(result, tuple):
+        result, kept = result
+        fly.receive(kept)  # type: ignore[attr-defined]
+    return result
 
 
 def _dask_task(fly: FlyBatch, aircraft: Any, study: Study, runs: pd.DataFrame) -> pd.DataFrame:
@@ -240,7 +257,7 @@ def _run_shipped(chunks: Iterable[Chunk], fly: FlyBatch, aircraft_file: Path, st
             for future in done:
                 chunk = running.pop(future)
                 try:
-                    frame = future.result()
+                    frame = _received(fly, future.result())
                 except BrokenProcessPool:
                     retry.append(chunk)
                     broken = True
@@ -263,7 +280,7 @@ def _retry(pool: ProcessPoolExecutor, chunk: Chunk, fly: FlyBatch, aircraft_file
            study: Study, on_done: OnDone, workers: int) -> ProcessPoolExecutor:
     """The second and last attempt at a chunk, alone on the pool."""
     try:
-        frame = pool.submit(_worker_task, chunk.runs).result()
+        frame = _received(fly, pool.submit(_worker_task, chunk.runs).result())
     except BrokenProcessPool as exc:
         on_done(chunk, failed_chunk(chunk.runs, exc), False)
         pool.shutdown(wait=False, cancel_futures=True)

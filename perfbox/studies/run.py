@@ -398,10 +398,11 @@ def _collect(definition: Study, aircraft: Any, fly_batch: FlyBatch, sampler: Sce
             held[first] = compared.reset_index(drop=True)
 
     size = definition.run.chunk_size
-    inline = executor == "local" and (workers <= 1 or n <= size)  # as run_chunks decides
+    # the chunks flown here or on the local pool's workers keep the example histories
     flown = (_KeepHistories(fly_batch, len(definition.strategies),
                             MAX_TRAJECTORIES + SPARE_TRAJECTORIES,
-                            definition.report.example_scenario) if inline else fly_batch)
+                            definition.report.example_scenario) if executor == "local"
+             else fly_batch)
     stream_chunks(definition, aircraft, flown, sampler, directory, on_chunk=on_chunk,
                   progress=progress, workers=workers, executor=executor,
                   scheduler=scheduler, n=n)
@@ -459,16 +460,18 @@ def _kept_inputs(study: Study) -> set[str]:
 
 MAX_TRAJECTORIES = 30
 """Scenarios whose flights the trajectory figure overlays (each flown again with histories,
-unless the chunks were flown in this process and kept them: :class:`_KeepHistories`)."""
+unless the chunks were flown here or on the local pool and kept them: :class:`_KeepHistories`)."""
 SPARE_TRAJECTORIES = 10
-"""Scenarios beyond :data:`MAX_TRAJECTORIES` whose histories an in-process run keeps, so
+"""Scenarios beyond :data:`MAX_TRAJECTORIES` whose histories a run keeps as it flies, so
 that a few failed scenarios among the first do not send it back to fly them again."""
 
 
 class _KeepHistories:
     """``fly_batch`` asked for histories, keeping those of the runs of the first ``first``
     scenarios (and of the ``example`` one) by run id, for the figures: a study flown in
-    this process then flies its example scenarios once, not a second time."""
+    this process, or on the local pool (whose workers send them back,
+    :mod:`perfbox.studies.execution`), then flies its example scenarios once, not a
+    second time."""
 
     def __init__(self, fly: FlyBatch, n_strategies: int, first: int, example: int) -> None:
         self.fly, self.n_strategies = fly, n_strategies
@@ -490,6 +493,20 @@ class _KeepHistories:
             if run_id in histories.index:
                 self.kept[int(run_id)] = histories.loc[run_id].reset_index(drop=True)
         return summary
+
+    # In a pool's worker (a copy of the run's, :mod:`perfbox.studies.execution`), the
+    # histories kept go back with the chunk's results, and the run takes them in.
+    def take_kept(self) -> dict[int, pd.DataFrame]:
+        """The histories kept since the last call (then forgotten here)."""
+        kept, self.kept = self.kept, {}
+        return kept
+
+    def receive(self, kept: Mapping[int, pd.DataFrame]) -> None:
+        """Keep the histories a worker's copy kept."""
+        self.kept.update(kept)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "kept": {}}  # a worker starts with none
 
 
 def _example_histories(fly: FlyBatch, aircraft: Any, study: Study, sampler: ScenarioSampler,
