@@ -46,6 +46,18 @@ def test_a_chunk_in_other_columns_discards_the_file(tmp_path):
     assert list(tmp_path.iterdir()) == []  # no temporary file left, no results.csv
 
 
+def test_chunks_waiting_beyond_the_bound_discard_the_file(tmp_path, monkeypatch):
+    # the first chunk comes last (retried after the others): the others are not held
+    monkeypatch.setattr(ResultsCsv, "MAX_WAITING", 2)
+    written = ResultsCsv(tmp_path / "results.csv", [0, 3, 6, 9])
+    for first in (3, 6, 9):
+        written.add(first, _chunk(first, 6))
+    assert written._waiting == {}
+    written.add(0, _chunk(0, 6))
+    assert not written.ready()
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_an_unfinished_file_is_removed(tmp_path):
     written = ResultsCsv(tmp_path / "results.csv", [0, 3])
     written.add(3, _chunk(3, 6))  # the first chunk never came

@@ -224,8 +224,13 @@ class ResultsCsv:
 
     :meth:`ready` tells whether the file holds every chunk, all in the same columns (a
     chunk recorded as failed lacks some: then the run writes the file from its chunks,
-    reindexed to the widest, with :func:`write_results_csv`).
+    reindexed to the widest, with :func:`write_results_csv`). So does a run in which more
+    than :attr:`MAX_WAITING` chunks would wait for one before them (a chunk retried after
+    the others, say): the memory held stays that of a few chunks.
     """
+
+    MAX_WAITING = 16
+    """The most chunks held while they wait for one before them."""
 
     def __init__(self, path: Path, firsts: Iterable[int]) -> None:
         self.path = path
@@ -240,6 +245,9 @@ class ResultsCsv:
         if self._stream is None:
             return
         self._waiting[first] = frame
+        if len(self._waiting) > self.MAX_WAITING:
+            self.discard()
+            return
         while self._next < len(self._order) and self._order[self._next] in self._waiting:
             chunk = self._waiting.pop(self._order[self._next])
             columns = self._stream.columns
