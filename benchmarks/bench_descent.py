@@ -30,8 +30,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from draws import climbs  # noqa: E402  (benchmarks/draws.py)
 
 import perfbox  # noqa: E402
 from perfbox.flight.route import builtin_route  # noqa: E402
@@ -49,16 +48,6 @@ def best(func, repeats: int = REPEATS) -> float:
     return min(times)
 
 
-def scenarios(n: int, seed: int = 1) -> pd.DataFrame:
-    rng = np.random.default_rng(seed)
-    return pd.DataFrame({
-        "cas2_kt": rng.uniform(260.0, 320.0, n),
-        "cruise_alt_ft": rng.uniform(30000.0, 35000.0, n),
-        "mach": rng.uniform(0.72, 0.78, n),
-        "mass_kg": rng.uniform(28000.0, 33000.0, n),
-    })
-
-
 def measure(quick: bool) -> dict[str, float]:
     """Best times [s] of the four cases, and the whole flight's summary figures."""
     n_batch = 2_000 if quick else 10_000
@@ -73,7 +62,7 @@ def measure(quick: bool) -> dict[str, float]:
     out["whole_nodes"] = len(whole.history)
     out["distance_km"] = whole.summary["distance_km"]
     out["tod_km"] = whole.summary["tod_distance_km"]
-    frame = scenarios(n_batch)
+    frame = climbs(n_batch)
     flights = frame.assign(total_distance_km=900.0, destination_elevation_ft=0.0)
     out["batch_climbs"] = best(lambda: perfbox.fly_batch(ac, frame), repeats=1)
     out["batch_whole"] = best(lambda: perfbox.fly_batch(ac, flights), repeats=1)

@@ -46,10 +46,11 @@ import tracemalloc  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 
 if "--json" not in sys.argv:  # this checkout (the other one comes by PYTHONPATH)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from draws import climbs  # noqa: E402  (benchmarks/draws.py)
 
 import perfbox  # noqa: E402
 from perfbox.resources import data_dir  # noqa: E402
@@ -110,16 +111,6 @@ def best(func, repeats: int = REPEATS) -> float:
         func()
         times.append(time.perf_counter() - start)
     return min(times)
-
-
-def climbs(n: int, seed: int = 1) -> pd.DataFrame:
-    rng = np.random.default_rng(seed)
-    return pd.DataFrame({
-        "cas2_kt": rng.uniform(260.0, 320.0, n),
-        "cruise_alt_ft": rng.uniform(30000.0, 35000.0, n),
-        "mach": rng.uniform(0.72, 0.78, n),
-        "mass_kg": rng.uniform(28000.0, 33000.0, n),
-    })
 
 
 def trim_points(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -688,20 +688,6 @@ def measure(instrument: Instrument, replacements: list[tuple[Any, str, Any]],
     return min(times), min(profiles, key=lambda p: p.total_s), result
 
 
-def climbs(n: int, seed: int = 1) -> Any:
-    """``n`` climbs drawn as ``bench_fly.py`` draws them (the winglet study's ranges)."""
-    import numpy as np
-    import pandas as pd
-
-    rng = np.random.default_rng(seed)
-    return pd.DataFrame({
-        "cas2_kt": rng.uniform(260.0, 320.0, n),
-        "cruise_alt_ft": rng.uniform(30000.0, 35000.0, n),
-        "mach": rng.uniform(0.72, 0.78, n),
-        "mass_kg": rng.uniform(28000.0, 33000.0, n),
-    })
-
-
 def outermost(profile: Profile, match: Callable[[str], bool]) -> float:
     """The time of the phases whose name ``match``es, where no phase around them does [s]."""
     return sum(t.seconds for path, t in profile.phases.items()
@@ -829,6 +815,8 @@ def flight_cases(cases: set[int], repeats: int, batch_repeats: int, n_batch: int
         case("route", "3. fly() along the route cyul_kdca_arrival, gate to gate",
              one(route=route), repeats, "ms", gate_to_gate, "")
     if 4 in cases:
+        from draws import climbs  # (benchmarks/draws.py: the climbs bench_fly.py flies)
+
         frame = climbs(n_batch)
         for strategy in ("fixed", "min_time"):
             def batch(strategy: str = strategy) -> Any:

@@ -264,14 +264,26 @@ def flown_indices(data: EmissionsData | None, fuel_flow_kgps: FloatArray,
     [K] the flight has checked (flat arrays of one size; the relative humidity [-] in
     [0, 1]): the same values without the argument checks, the atmosphere's kernels
     called directly."""
-    n = fuel_flow_kgps.size
-    out = {s: np.full(n, value) for s, value in fuel_indices(data).items()}
-    ok = np.isfinite(fuel_flow_kgps) & (fuel_flow_kgps > 0)
-    g = {s: np.full(n, np.nan) for s in ("nox", "co", "hc")}
-    if data is not None and np.any(ok):
+
+    def at(ok: npt.NDArray[np.bool_]) -> dict[str, FloatArray]:
+        assert data is not None  # (_indices asks only with databank points)
         h = altitude_ft[ok] * FT
-        ei = _bffm2(data, fuel_flow_kgps[ok], mach[ok], _t_std(h) + isa_dev_K[ok], _p(h),
-                    np.asarray(relative_humidity, dtype=float))
+        return _bffm2(data, fuel_flow_kgps[ok], mach[ok], _t_std(h) + isa_dev_K[ok], _p(h),
+                      np.asarray(relative_humidity, dtype=float))
+
+    return _indices(data, fuel_flow_kgps, fuel_flow_kgps.shape, at)
+
+
+def _indices(data: EmissionsData | None, wf: FloatArray, shape: tuple[int, ...],
+             bffm2_at: Any) -> dict[str, FloatArray]:
+    """Every species' index [kg/kg] over ``shape``: CO₂, H₂O and SO₂ from the fuel, NOx,
+    CO and HC from ``bffm2_at(ok)`` (their BFFM2 indices [g/kg] where the fuel flow per
+    engine ``wf`` [kg/s] is finite and positive, NaN elsewhere and without ``data``)."""
+    out = {s: np.full(shape, value) for s, value in fuel_indices(data).items()}
+    ok = np.broadcast_to(np.isfinite(wf) & (wf > 0), shape)
+    g = {s: np.full(shape, np.nan) for s in ("nox", "co", "hc")}
+    if data is not None and np.any(ok):
+        ei = bffm2_at(ok)
         for s in g:
             g[s][ok] = ei[s]
     for s in ("nox", "co", "hc"):
@@ -296,20 +308,12 @@ def emission_indices(
     wf = np.asarray(fuel_flow_kgps, dtype=float)
     shape = np.broadcast_shapes(wf.shape, np.shape(altitude_ft), np.shape(mach),
                                 np.shape(isa_dev_K))
-    out = {s: np.full(shape, value) for s, value in fuel_indices(data).items()}
-    if data is None:
-        for s in ("nox", "co", "hc"):
-            out[s] = np.full(shape, np.nan)
-        return out
-    ok = np.broadcast_to(np.isfinite(wf) & (wf > 0), shape)
-    g = {s: np.full(shape, np.nan) for s in ("nox", "co", "hc")}
-    if np.any(ok):
+
+    def at(ok: npt.NDArray[np.bool_]) -> dict[str, FloatArray]:
+        assert data is not None  # (_indices asks only with databank points)
         args = [np.broadcast_to(np.asarray(a, dtype=float), shape)[ok]
                 for a in (wf, altitude_ft, mach, isa_dev_K, relative_humidity)]
-        ei = bffm2(data, fuel_flow_kgps=args[0], altitude_ft=args[1], mach=args[2],
-                   isa_dev_K=args[3], relative_humidity=args[4])
-        for s in g:
-            g[s][ok] = ei[s]
-    for s in ("nox", "co", "hc"):
-        out[s] = g[s] * 1e-3
-    return out
+        return bffm2(data, fuel_flow_kgps=args[0], altitude_ft=args[1], mach=args[2],
+                     isa_dev_K=args[3], relative_humidity=args[4])
+
+    return _indices(data, wf, shape, at)

@@ -237,8 +237,7 @@ class ResultsCsv:
         self._order = list(firsts)
         self._next = 0  # the position in ``_order`` of the next chunk to write
         self._waiting: dict[int, pd.DataFrame] = {}
-        self._stream: _CsvStream | None = _CsvStream(path)
-        self._uniform = True
+        self._stream: _CsvStream | None = _CsvStream(path)  # None once discarded
 
     def add(self, first: int, frame: pd.DataFrame) -> None:
         """Take the compared chunk starting at scenario ``first`` (a row per run)."""
@@ -252,7 +251,6 @@ class ResultsCsv:
             chunk = self._waiting.pop(self._order[self._next])
             columns = self._stream.columns
             if columns is not None and list(chunk.columns) != columns:
-                self._uniform = False
                 self.discard()
                 return
             self._stream.write(chunk.reset_index(drop=True))
@@ -261,7 +259,7 @@ class ResultsCsv:
     def ready(self) -> bool:
         """Whether every chunk is written, all in the same columns (those of the results:
         a chunk in other columns discards the file, :meth:`add`)."""
-        return self._stream is not None and self._uniform and self._next == len(self._order)
+        return self._stream is not None and self._next == len(self._order)
 
     def commit(self) -> None:
         """Move the finished file to :attr:`path` (atomically)."""
