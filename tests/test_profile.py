@@ -158,6 +158,26 @@ def test_fly_batch_equals_fly(ac) -> None:
                                       rtol=1e-6)
 
 
+def test_fly_batch_histories_one_frame(ac) -> None:
+    """The long history frame: the scenarios in the batch's order (a scenario failed before
+    its first node keeps its label among the index levels, with no rows), each one's nodes
+    numbered from 0, and each scenario's rows those of its own frame."""
+    rows = pd.DataFrame({"mass_kg": [30000.0, 60000.0, 28000.0, 31000.0],
+                         "cas2_kt": [290.0, 290.0, 270.0, 300.0]}, index=["z", "y", "b", "a"])
+    summary, histories = perfbox.fly_batch(ac, rows, histories=True)
+    assert list(summary["status"]) == ["ok", "failed", "ok", "ok"]
+    assert histories.index.names == ["scenario", "node"]
+    assert list(histories.index.levels[0]) == ["z", "y", "b", "a"]
+    assert list(histories.index.get_level_values("scenario").unique()) == ["z", "b", "a"]
+    assert "y" not in histories.index.get_level_values("scenario")
+    for key in ("z", "b", "a"):
+        one = histories.loc[key]
+        assert list(one.index) == list(range(len(one)))
+        assert one["t_s"].is_monotonic_increasing and one["t_s"].iloc[0] == 0.0
+        assert one["fuel_kg"].iloc[-1] == pytest.approx(summary.loc[key, "fuel_kg"], rel=1e-12)
+    assert histories["segment"].iloc[0] == "climb_cas1"
+
+
 def test_fly_batch_keeps_good_rows_when_one_is_bad(ac) -> None:
     rows = pd.DataFrame({"mass_kg": [30000.0, 60000.0, 30000.0],
                          "cas2_kt": [290.0, 290.0, 400.0]})

@@ -134,9 +134,9 @@ def _run(
     wind: WindModel | None = None,
     checked: tuple[dict, dict, Any, IntArray] | None = None,
     descent: bool | None = None,
-) -> tuple[dict[str, Any], dict[Any, pd.DataFrame], Sequence]:
+) -> tuple[dict[str, Any], Sequence]:
     """Fly the scenarios of ``frame``: their summary columns in order (an array per
-    column, a value per scenario), histories by index label and the run."""
+    column, a value per scenario) and the run (its histories kept if ``histories``)."""
     p, s, msg, codes = checked or input_errors(model, frame)
     _destination(p, msg, route, descent, model.aircraft is None)
     dvdt = p["accel_dvdt_kt_per_s"]
@@ -205,11 +205,19 @@ def _run(
         ordered.update(before.get(name, {}))
         ordered[name] = values
         ordered.update(after.get(name, {}))
-    frames = seq.history.frames() if histories else []
-    if seq.descent is not None:
-        frames = [configuration_columns(f) for f in frames]
-    hist = dict(zip(frame.index, frames, strict=True)) if histories else {}
-    return ordered, hist, seq
+    return ordered, seq
+
+
+def _history(seq: Sequence) -> pd.DataFrame:
+    """The one scenario's history of a run of one."""
+    history = seq.history.frames()[0]
+    return history if seq.descent is None else configuration_columns(history)
+
+
+def _long_histories(seq: Sequence, index: pd.Index) -> pd.DataFrame:
+    """Every scenario's history in one frame indexed by (``scenario``, ``node``)."""
+    long = seq.history.long_frame(index)
+    return long if seq.descent is None else configuration_columns(long)
 
 
 
@@ -411,14 +419,14 @@ def fly(
     _destination(checked[0], checked[2], route, _descent_flag(descent), model.aircraft is None)
     if checked[2][0]:
         raise EnvelopeError(checked[2][0])
-    columns, histories, run = _run(model, frame, steps, histories=True, route=route,
-                                   wind=wind_model, checked=checked, descent=descent)
+    columns, run = _run(model, frame, steps, histories=True, route=route, wind=wind_model,
+                        checked=checked, descent=descent)
     # (the row a one-row summary frame would give, made without the frame)
     summary = pd.Series({name: values[0] for name, values in columns.items()},
                         name=frame.index[0], dtype=object)
     waypoints = (None if route is None else
                  _waypoints(route, run, np.zeros(1, np.intp), frame.index).drop(columns="scenario"))
-    return FlightResult(history=histories[0], summary=summary, profile=profile,
+    return FlightResult(history=_history(run), summary=summary, profile=profile,
                         waypoints=waypoints)
 
 
@@ -454,16 +462,6 @@ def _descent_flag(descent: Any) -> bool | None:
     if descent is None or isinstance(descent, bool | np.bool_):
         return None if descent is None else bool(descent)
     raise EnvelopeError(f"descent must be True, False or None, got {descent!r}")
-
-
-def _long_histories(histories: dict[Any, pd.DataFrame], index: pd.Index) -> pd.DataFrame:
-    """Every scenario's history in one frame indexed by (``scenario``, ``node``)."""
-    frames = [histories[key] for key in index]
-    long = pd.concat(frames, keys=list(index), names=["scenario", "node"])
-    # a scenario that failed before its first node has an empty history: keep the
-    # dtypes of the flown ones
-    flown = next((f for f in frames if len(f)), None)
-    return long if flown is None else long.astype(flown.dtypes.to_dict())
 
 
 def fly_batch(
@@ -545,12 +543,12 @@ def fly_batch(
             raise EnvelopeError("give the strategy once: the keyword or the strategy column")
         scenarios = scenarios.assign(strategy=str(strategy))
     frame, wind_model = prepare_scenarios(scenarios, route, wind)
-    columns, hist, run = _run(model, frame, steps, histories=histories, route=route,
-                              wind=wind_model, descent=_descent_flag(descent))
+    columns, run = _run(model, frame, steps, histories=histories, route=route,
+                        wind=wind_model, descent=_descent_flag(descent))
     summary = pd.DataFrame(columns, index=frame.index)
     out: list[Any] = [summary]
     if histories:
-        out.append(_long_histories(hist, frame.index))
+        out.append(_long_histories(run, frame.index))
     if waypoints:
         assert route is not None
         out.append(_waypoints(route, run, np.arange(len(frame)), frame.index))

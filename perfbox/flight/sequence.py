@@ -174,15 +174,17 @@ class History:
         then the final nodes by scenario, in that order), shape (rows, extra)."""
         return None
 
-    def frames(self) -> list[pd.DataFrame]:
+    def _table(self) -> tuple[list[str], IntArray, FloatArray, npt.NDArray[np.object_],
+                              IntArray] | None:
+        """Every recorded row, scenario after scenario (each in the order flown): the
+        numeric column names, each row's scenario, its values (numeric columns then
+        :meth:`extra_columns`), its segment label, and where each of the ``n`` scenarios'
+        rows start (n + 1 bounds); None when nothing was recorded."""
         chunks = list(self.chunks)
         for i, (row, label) in sorted(self.final.items()):
             chunks.append((np.array([i]), row[None, :], np.array([label], dtype=object)))
-        columns = [*COLUMNS, *(CONFIG_COLUMNS if self.configuration else ()),
-                   *(TWIST_LIMIT_COLUMNS if self.twist_limit else ())]
-        extra = list(self.extra_columns())
         if not chunks:
-            return [pd.DataFrame(columns=[*columns, "segment", *extra]) for _ in range(self.n)]
+            return None
         ids = np.concatenate([c[0] for c in chunks])
         rows = np.concatenate([c[1] for c in chunks])
         labels = np.concatenate([c[2] for c in chunks])
@@ -191,19 +193,53 @@ class History:
             rows = np.concatenate((rows, added), axis=1)
         order = np.argsort(ids, kind="stable")
         ids, rows, labels = ids[order], rows[order], labels[order]
-        bounds = np.searchsorted(ids, np.arange(self.n + 1))
-        out = []
-        for k in range(self.n):
-            # one frame of every numeric column, then the labels in their place: a couple of
-            # pandas operations per scenario, however many columns
-            frame = pd.DataFrame(rows[bounds[k]:bounds[k + 1]], columns=[*columns, *extra])
-            if self.configuration:
-                frame["gear_down"] = frame["gear_down"] > 0.5
-            if self.twist_limit:
-                frame["twist_limited"] = frame["twist_limited"] > 0.5
-            frame.insert(len(columns), "segment", labels[bounds[k]:bounds[k + 1]])
-            out.append(frame)
-        return out
+        return self._columns(), ids, rows, labels, np.searchsorted(ids, np.arange(self.n + 1))
+
+    def _columns(self) -> list[str]:
+        return [*COLUMNS, *(CONFIG_COLUMNS if self.configuration else ()),
+                *(TWIST_LIMIT_COLUMNS if self.twist_limit else ())]
+
+    def _frame(self, columns: list[str], rows: FloatArray, labels: npt.NDArray[np.object_]
+               ) -> pd.DataFrame:
+        """The history frame of ``rows``: one frame of every numeric column, then the
+        flags and the segment labels in their place (a few pandas operations, however
+        many rows and columns)."""
+        frame = pd.DataFrame(rows, columns=[*columns, *self.extra_columns()])
+        if self.configuration:
+            frame["gear_down"] = frame["gear_down"] > 0.5
+        if self.twist_limit:
+            frame["twist_limited"] = frame["twist_limited"] > 0.5
+        frame.insert(len(columns), "segment", labels)
+        return frame
+
+    def frames(self) -> list[pd.DataFrame]:
+        """Each scenario's history frame, in order (a fresh index each)."""
+        table = self._table()
+        if table is None:
+            columns = [*self._columns(), "segment", *self.extra_columns()]
+            return [pd.DataFrame(columns=columns) for _ in range(self.n)]
+        columns, _, rows, labels, bounds = table
+        return [self._frame(columns, rows[bounds[k]:bounds[k + 1]],
+                            labels[bounds[k]:bounds[k + 1]]) for k in range(self.n)]
+
+    def long_frame(self, index: pd.Index) -> pd.DataFrame:
+        """Every scenario's history in one frame indexed by (``scenario``, ``node``), the
+        scenarios labelled by ``index`` (n labels), in its order; made at once, not
+        scenario by scenario."""
+        table = self._table()
+        if table is None:
+            frames = self.frames()
+            return pd.concat(frames, keys=list(index), names=["scenario", "node"])
+        columns, _, rows, labels, bounds = table
+        counts = np.diff(bounds)
+        frame = self._frame(columns, rows, labels)
+        node = np.arange(rows.shape[0]) - np.repeat(bounds[:-1], counts)
+        # every scenario a level, those without a node too, in the batch's order (as
+        # pd.concat of the frames with the labels as keys makes it)
+        frame.index = pd.MultiIndex(
+            levels=[pd.Index(index), np.arange(counts.max(initial=0))],
+            codes=[np.repeat(np.arange(self.n), counts), node], names=["scenario", "node"])
+        return frame
 
 
 def _configuration(sw: SweptSegment) -> FloatArray:
