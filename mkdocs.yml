@@ -23,6 +23,7 @@ nav:
       - Validation: validation.md
   - API reference:
       - Overview: api/index.md
+      - Compiled kernels: api/compiled.md
       - Atmosphere: api/atmosphere.md
       - Tables: api/tables.md
       - Aircraft: api/aircraft.md

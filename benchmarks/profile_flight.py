@@ -323,7 +323,7 @@ class Instrument:
             return []
         from numba.core import caching, dispatcher
 
-        from perfbox.tables import compiled
+        from perfbox import compiled
         return self.replacements([(compiled, "jit_functions", NUMBA_JIT),
                                   (dispatcher.Dispatcher, "compile", NUMBA_FIRST),
                                   (caching.Cache, "load_overload", NUMBA_LOAD)])
@@ -760,8 +760,8 @@ def flight_cases(cases: set[int], repeats: int, batch_repeats: int, n_batch: int
     list of Summary
     """
     import perfbox
+    from perfbox import compiled
     from perfbox.flight.route import builtin_route
-    from perfbox.tables import compiled
 
     ac = perfbox.load_aircraft("crj700")
     climb = perfbox.FlightProfile(cas2_kt=290.0, mach=0.77, cruise_alt_ft=35000.0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from perfbox.tables import compiled
+from perfbox import compiled
 
 
 @pytest.fixture

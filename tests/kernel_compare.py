@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from perfbox.tables import compiled
+from perfbox import compiled
 
 
 def both(solve: Callable[[], Any]) -> tuple[Any, Any]:

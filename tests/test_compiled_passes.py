@@ -26,12 +26,12 @@ import pandas as pd
 import pytest
 
 import perfbox
+from perfbox import compiled
 from perfbox.flight import compiled_accel, compiled_climb, compiled_level, sweep
 from perfbox.flight.model import TrimModel
 from perfbox.flight.route import builtin_route
 from perfbox.flight.segments import Climb, Level
 from perfbox.flight.state import Scenarios
-from perfbox.tables import compiled
 
 pytestmark = pytest.mark.usefixtures("kernel_choice")
 

@@ -14,8 +14,8 @@ import pytest
 from kernel_compare import both as _both
 
 import perfbox
+from perfbox import compiled
 from perfbox.errors import EnvelopeError, TableError
-from perfbox.tables import compiled
 
 pytest.importorskip("numba")
 pytestmark = pytest.mark.usefixtures("kernel_choice")

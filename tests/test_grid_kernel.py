@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import perfbox
+from perfbox import compiled
 from perfbox.errors import TableError
-from perfbox.tables import compiled
 from perfbox.tables.grid import GridGroup
 
 pytest.importorskip("numba")

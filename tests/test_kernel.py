@@ -21,8 +21,8 @@ import pytest
 from kernel_compare import both as _both
 
 import perfbox
+from perfbox import compiled
 from perfbox.errors import PerfboxError
-from perfbox.tables import compiled
 from perfbox.trim import kernel
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind, assemble, solve_trim
 from perfbox.trim.balance import Problem

@@ -21,7 +21,7 @@ PACKAGE = Path(perfbox.__file__).parent
 # Rank of each top-level part of perfbox, lowest first.
 RANKS = {
     "units": 0, "errors": 0, "resources": 0, "version": 0,
-    "atmosphere": 1, "files": 1, "coerce": 1,  # files and coerce raise perfbox.errors
+    "atmosphere": 1, "files": 1, "coerce": 1, "compiled": 1,  # (they raise perfbox.errors)
     "tables": 2,
     "aircraft": 3,
     "trim": 4, "synth": 4,

@@ -1,4 +1,4 @@
-"""The compiled kernels' threads (:func:`perfbox.tables.compiled.set_threads`): a large
+"""The compiled kernels' threads (:func:`perfbox.compiled.set_threads`): a large
 call split into parts solved in threads gives the one-thread results bit for bit (every
 point is solved on its own), and leaves no thread behind."""
 
@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 import perfbox
+from perfbox import compiled
 from perfbox.errors import PerfboxError
 from perfbox.studies.execution import WORKER_THREADS
-from perfbox.tables import compiled
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import perfbox
-from perfbox.tables import compiled
+from perfbox import compiled
 
 pytest.importorskip("numba")
 

@@ -30,10 +30,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox import compiled
 from perfbox.aircraft import aviation, engine_kernel
 from perfbox.aircraft.airframe import EngineSpec
 from perfbox.errors import EnvelopeError, PerfboxError, TableError
-from perfbox.tables import POLICIES, Policy, Table, compiled
+from perfbox.tables import POLICIES, Policy, Table
 from perfbox.tables.grid import GridGroup
 from perfbox.units import FT
 

@@ -17,7 +17,7 @@ unknown takes five for: the N1 of the thrust, the thrust and fuel flow there, th
 N1 of MCR, and on a path the idle thrust. Both with the cells, fractions and
 interpolation of :mod:`perfbox.tables.grid_kernel` (numpy's, operation for operation).
 
-Which path runs is the process-wide choice of :mod:`perfbox.tables.compiled`.
+Which path runs is the process-wide choice of :mod:`perfbox.compiled`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.tables import compiled, grid_kernel
+from perfbox import compiled
+from perfbox.tables import grid_kernel
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox import compiled
 from perfbox.aircraft import engine_kernel
 from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.atmosphere import constants as atc
@@ -48,7 +49,6 @@ from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run
 from perfbox.flight.model import AccelTrims
 from perfbox.flight.segments import Accel, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
-from perfbox.tables import compiled
 from perfbox.trim import kernel
 from perfbox.trim.kernel import (
     CG,

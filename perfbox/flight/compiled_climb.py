@@ -43,11 +43,11 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox import compiled
 from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.flight.model import CompiledTrims, TwistSearch
 from perfbox.flight.segments import Climb, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
-from perfbox.tables import compiled
 from perfbox.trim import kernel, twist_kernel
 from perfbox.trim.kernel import INERTIA, MACH, MASS, WEIGHT
 from perfbox.units import G0
@@ -252,7 +252,7 @@ def _search_args(search: TwistSearch | None, offsets: IntArray, n: int, *more: A
 
 def _run_rows(part: Callable[[int, int], None], offsets: IntArray, n: int) -> None:
     """``part(first_row, stop_row)`` over the threads' parts of the ``n`` nodes
-    (:func:`perfbox.tables.compiled.run_split`), each cut at the start of a row."""
+    (:func:`perfbox.compiled.run_split`), each cut at the start of a row."""
     compiled.run_split(lambda i, j: part(int(offsets.searchsorted(i)),
                                          int(offsets.searchsorted(j))), n)
 

@@ -41,13 +41,13 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox import compiled
 from perfbox.aircraft import engine_kernel
 from perfbox.flight import compiled_accel, compiled_climb
 from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
 from perfbox.flight.model import CompiledTrims
 from perfbox.flight.segments import Climb, Level, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
-from perfbox.tables import compiled
 from perfbox.trim import kernel
 from perfbox.trim.kernel import GAMMA, MACH, MASS, WEIGHT
 from perfbox.units import G0

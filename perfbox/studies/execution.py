@@ -8,7 +8,7 @@ executor, the number of workers or the order in which chunks complete.
 - ``workers = 1``, or a study of one chunk: in the calling process, chunk after
   chunk (a pool would start its workers, each importing the toolbox and loading
   the aircraft, for a single task), the compiled kernels on ``workers`` threads
-  (:func:`perfbox.tables.compiled.set_threads`): one worker, one core;
+  (:func:`perfbox.compiled.set_threads`): one worker, one core;
 - ``workers = N > 1``: a :class:`concurrent.futures.ProcessPoolExecutor` with
   the ``spawn`` start method (the same on Linux, macOS and Windows; ``fly_batch``
   and the aircraft are sent once per worker by the pool initialiser, so they
@@ -59,10 +59,10 @@ from typing import Any
 
 import pandas as pd
 
+from perfbox import compiled
 from perfbox.errors import StudyError
 from perfbox.studies.flights import FlyBatch, failed_chunk, fly_chunk
 from perfbox.studies.spec import Study
-from perfbox.tables import compiled
 
 EXECUTORS = ("local", "dask")
 
@@ -179,7 +179,7 @@ WORKER_THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                   "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS",
                   compiled.THREADS_ENVIRONMENT)
 """Thread-count variables set to 1 in the pool's workers: the pool already uses every
-core, and a BLAS (or perfbox's compiled kernels, :func:`perfbox.tables.compiled.threads`)
+core, and a BLAS (or perfbox's compiled kernels, :func:`perfbox.compiled.threads`)
 that also starts a thread per core in each worker oversubscribes them."""
 
 

@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from perfbox import compiled
 from perfbox.errors import TableError
-from perfbox.tables import Policy, Table, compiled, grid_kernel
+from perfbox.tables import Policy, Table, grid_kernel
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

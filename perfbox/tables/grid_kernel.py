@@ -3,7 +3,7 @@
 :meth:`GridGroup.evaluate_stacked` interpolates a group's tables at flat points with a
 few dozen numpy operations per call, whatever the number of points: for the trim's many
 small batches the operations' own cost dominates, and for large ones their temporaries.
-With the compiled kernels in use (:mod:`perfbox.tables.compiled`) it hands the
+With the compiled kernels in use (:mod:`perfbox.compiled`) it hands the
 interpolation to :func:`evaluate`, which does the same per point in code that numba
 compiles: the same cell (at a node, the cell above it; NaN, the first), the same
 fractions, the axes interpolated from the last to the first as ``low + (high − low) f``
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.tables import compiled
+from perfbox import compiled
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]

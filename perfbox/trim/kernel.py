@@ -20,7 +20,7 @@ number alone) once per point before the iteration. The numpy path stays the
 reference: the scipy method and the scipy fallback of the points that do not converge
 are solved by it, and so is everything when numba is not installed.
 
-Which path solves is the process-wide choice of :mod:`perfbox.tables.compiled`
+Which path solves is the process-wide choice of :mod:`perfbox.compiled`
 (:func:`set_kernel`, ``PERFBOX_KERNEL``); numba is imported, and the kernel compiled (or
 loaded from numba's cache beside this file), on the first solve that uses it.
 
@@ -39,17 +39,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from perfbox import compiled
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.configuration import ConfigurationSet
 from perfbox.aircraft.winglet.correction import TwistTerms, WingletFit
-from perfbox.tables import compiled, grid_kernel
-from perfbox.tables.compiled import (  # noqa: F401  (the choice, where it was first)
+from perfbox.compiled import (  # noqa: F401  (the choice, where it was first)
     ENVIRONMENT,
     KERNELS,
     kernel_name,
     numba_available,
     set_kernel,
 )
+from perfbox.tables import grid_kernel
 from perfbox.tables.grid_kernel import _blend, _cell, _inside_one, _locate_one
 from perfbox.trim.balance import Unknown
 from perfbox.trim.solver import BatchSolution
@@ -382,7 +383,7 @@ less time in the configured iterations."""
 
 def _compiled() -> Callable[..., Any]:
     """The compiled :func:`_newton_points`, compiled (or loaded from numba's cache) once
-    (:func:`perfbox.tables.compiled.jit_functions`), with the table kernel's cell search,
+    (:func:`perfbox.compiled.jit_functions`), with the table kernel's cell search,
     bounds test and multilinear blend."""
     global _driver
     if _driver is None:

@@ -34,12 +34,13 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox import compiled
 from perfbox.aircraft import engine_kernel
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.aircraft.winglet.correction import WingletFit
-from perfbox.tables import compiled, grid_kernel
+from perfbox.tables import grid_kernel
 from perfbox.trim import kernel
 from perfbox.trim.balance import Problem, Unknown
 from perfbox.units import DEG

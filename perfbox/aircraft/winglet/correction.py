@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from perfbox import compiled
 from perfbox.aircraft.winglet import kernel
 from perfbox.aircraft.winglet.data import (
     COEFFICIENTS,
@@ -25,7 +26,6 @@ from perfbox.aircraft.winglet.data import (
 )
 from perfbox.errors import TableError
 from perfbox.files import atomic_write_text, read_bytes, read_text
-from perfbox.tables import compiled
 from perfbox.units import DEG
 
 FloatArray = npt.NDArray[np.float64]

@@ -7,7 +7,7 @@ polynomials of every (coefficient, twist power, α power), then Horner in the tw
 offset. In numpy that is a few dozen passes over arrays of points × terms; this module
 makes the same sums one point at a time, in numpy's order of operations, so that the
 terms are those of numpy bit for bit. Which path runs is the process-wide choice of
-:mod:`perfbox.tables.compiled`.
+:mod:`perfbox.compiled`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.tables import compiled
+from perfbox import compiled
 
 FloatArray = npt.NDArray[np.float64]
 
