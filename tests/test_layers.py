@@ -21,16 +21,17 @@ PACKAGE = Path(perfbox.__file__).parent
 # Rank of each top-level part of perfbox, lowest first.
 RANKS = {
     "units": 0, "errors": 0, "resources": 0, "version": 0,
-    "atmosphere": 1, "files": 1, "coerce": 1, "compiled": 1,  # (they raise perfbox.errors)
-    "tables": 2,
-    "aircraft": 3,
-    "trim": 4, "synth": 4,
-    "flight": 5,
-    "apdb": 6, "charts": 6,
-    "plots": 7,
-    "studies": 8,
-    "cli": 9,
-    "__init__": 10, "__main__": 10,
+    "files": 1, "coerce": 1, "compiled": 1,  # each raises perfbox.errors
+    "atmosphere": 2,
+    "tables": 3,
+    "aircraft": 4,
+    "trim": 5, "synth": 5,
+    "flight": 6,
+    "apdb": 7, "charts": 7,
+    "plots": 8,
+    "studies": 9,
+    "cli": 10,
+    "__init__": 11, "__main__": 11,
 }
 LAZY_ALLOWED = {"cli", "__init__"}
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from perfbox.atmosphere import node_kernel
 from perfbox.atmosphere.checks import (
     _check_altitude,
     _check_mach,
@@ -161,12 +162,17 @@ def _mach_rates(mach: FloatArray, h: FloatArray, t: FloatArray) -> tuple[FloatAr
 # same EnvelopeError on the same input, without the Series handling and the
 # broadcasting; the ``*_unchecked`` ones also skip the range checks, for
 # altitudes, deviations and speeds that a checked call has already accepted.
+# With the compiled kernels in use, each computes up to node_kernel.MAX_POINTS points
+# compiled (:mod:`perfbox.atmosphere.node_kernel`: the same numbers, the same checks).
 
 
 def cas_to_mach_tas_array(
     cas: FloatArray, h: FloatArray, isa_dev: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """(:func:`cas_to_mach`, :func:`cas_to_tas`) [-], [m/s] of a CAS [m/s] at h [m], ΔISA [K]."""
+    fast = node_kernel.compute("_cas_to_mach_tas", 2, cas, h, isa_dev)
+    if fast is not None:
+        return fast[0], fast[1]
     t = _temperature(h, isa_dev)
     mach = _cas_to_mach(cas, h)
     return mach, mach * _sound(t)
@@ -176,6 +182,9 @@ def mach_to_cas_tas_array(
     mach: FloatArray, h: FloatArray, isa_dev: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """(:func:`mach_to_cas`, :func:`mach_to_tas`) [m/s] of a Mach number at h [m], ΔISA [K]."""
+    fast = node_kernel.compute("_mach_to_cas_tas", 2, mach, h, isa_dev)
+    if fast is not None:
+        return fast[0], fast[1]
     t = _temperature(h, isa_dev)
     return _mach_to_cas(mach, h), mach * _sound(t)
 
@@ -190,12 +199,18 @@ def tas_to_mach_cas_array(
 
 def cas_to_mach_array(cas: FloatArray, h: FloatArray, isa_dev: FloatArray) -> FloatArray:
     """:func:`cas_to_mach` [-] of a CAS [m/s] at pressure altitude h [m], ΔISA [K]."""
+    fast = node_kernel.compute("_cas_to_mach_tas", 2, cas, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     _temperature(h, isa_dev)
     return _cas_to_mach(cas, h)
 
 
 def mach_to_cas_array(mach: FloatArray, h: FloatArray, isa_dev: FloatArray) -> FloatArray:
     """:func:`mach_to_cas` [m/s] of a Mach number at pressure altitude h [m], ΔISA [K]."""
+    fast = node_kernel.compute("_mach_to_cas_tas", 2, mach, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     _temperature(h, isa_dev)
     return _mach_to_cas(mach, h)
 
@@ -207,11 +222,17 @@ def tas_to_cas_array(tas: FloatArray, h: FloatArray, isa_dev: FloatArray) -> Flo
 
 def density_array(h: FloatArray, isa_dev: FloatArray) -> FloatArray:
     """:func:`density` [kg/m^3] at pressure altitude h [m] and ΔISA [K]."""
+    fast = node_kernel.compute("_density", 1, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     return _p(h) / (R_AIR * _temperature(h, isa_dev))
 
 
 def rate_ratio_unchecked(h: FloatArray, isa_dev: FloatArray) -> FloatArray:
     """:func:`pressure_altitude_rate_ratio` T_std/T [-] at h [m], ΔISA [K], without checks."""
+    fast = node_kernel.compute("_rate_ratio", 1, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     t_std = _t_std(h)
     return t_std / (t_std + isa_dev)
 
@@ -220,6 +241,9 @@ def dtas_dh_constant_cas_unchecked(
     cas: FloatArray, h: FloatArray, isa_dev: FloatArray
 ) -> FloatArray:
     """:func:`dtas_dh_constant_cas` [1/s] of a CAS [m/s] at h [m], ΔISA [K], without checks."""
+    fast = node_kernel.compute("_dtas_dh_cas", 1, cas, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     mach = _mach_from_qc(_qc_from_cas(cas) / _p(h))
     return _cas_rates(mach, h, _t_std(h) + isa_dev)[1]
 
@@ -228,6 +252,9 @@ def dtas_dh_constant_mach_unchecked(
     mach: FloatArray, h: FloatArray, isa_dev: FloatArray
 ) -> FloatArray:
     """:func:`dtas_dh_constant_mach` [1/s] at Mach, h [m] and ΔISA [K], without checks."""
+    fast = node_kernel.compute("_dtas_dh_mach", 1, mach, h, isa_dev)
+    if fast is not None:
+        return fast[0]
     return _mach_rates(mach, h, _t_std(h) + isa_dev)[1]
 
 
@@ -252,6 +279,9 @@ def cas_partials_unchecked(
     dcas_dh : ndarray
         ∂V_c/∂h_p [1/s].
     """
+    fast = node_kernel.compute("_cas_partials", 2, tas, h, isa_dev)
+    if fast is not None:
+        return fast[0], fast[1]
     t = _t_std(h) + isa_dev
     a = _sound(t)
     mach = tas / a
