@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
+from perfbox.flight import grid_nodes
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes, wind_at
 from perfbox.trim.assembly import SpeedLaw, TrimCondition, TrimKind
 from perfbox.units import FT
@@ -71,6 +72,9 @@ def subdivide(breaks: FloatArray, step: float) -> FloatArray:
         Each row holds every breakpoint and equal subdivisions of each piece,
         increasing, then the last breakpoint repeated.
     """
+    fast = grid_nodes.subdivide(breaks, step)  # (compiled: the same nodes)
+    if fast is not None:
+        return fast
     width = np.diff(breaks, axis=1)
     count = np.where(width > 0.0, np.ceil(width / step - 1e-9), 0).astype(np.intp)
     count = np.maximum(count, (width > 0.0).astype(np.intp))
