@@ -122,10 +122,18 @@ def _freeze_ticks(ax: Axes) -> None:
             axis.set_major_locator(FixedLocator(axis.get_majorticklocs()))
 
 
+PNG_COMPRESSION = 3
+"""zlib level of the PNG files (0-9; Pillow's default is 6). Measured on the Monte Carlo
+study's nine figures at 10,000 scenarios: drawing and encoding 3.04 s at level 6, 2.67 s
+at level 3, for files 2 % larger (2.71 against 2.66 MB); the 50-scenario study's six
+figures 1.47 against 1.36 s, 7 % larger."""
+
+
 def figure_to_png(figure: Figure, *, dpi: int = 110) -> bytes:
     """Render a figure to PNG bytes (no software tag, so equal figures give equal bytes)."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
+    figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None},
+                   pil_kwargs={"compress_level": PNG_COMPRESSION})
     return buffer.getvalue()
 
 
