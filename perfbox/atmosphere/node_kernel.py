@@ -52,7 +52,7 @@ MAX_POINTS = 2048
 fast (measured: 3,000 points take the same time either way)."""
 
 _per_point = compiled.PerPoint()
-_INLINE = ("_minimum", "_maximum", "_t_std", "_p", "_dt_dh", "_qc_from_cas",
+_INLINE = ("_minimum", "_maximum", "_t_std", "_p", "_sound", "_dt_dh", "_qc_from_cas",
            "_mach_from_qc", "_qc_over_p", "_dv_dh_cas", "_temperature_ok", "_range")
 _drivers: dict[str, Any] = {}
 
@@ -120,6 +120,11 @@ def _p(h: float) -> float:
 
 
 @_per_point
+def _sound(t: float) -> float:
+    return math.sqrt((KAPPA * R_AIR) * t)
+
+
+@_per_point
 def _dt_dh(h: float) -> float:
     if h < H_TROP:
         return -LAPSE
@@ -144,7 +149,7 @@ def _qc_over_p(mach: float) -> float:
 @_per_point
 def _dv_dh_cas(mach: float, h: float, t: float) -> float:
     """dV/dh_p along a constant-CAS schedule at Mach, h [m] and T [K] (kernels._cas_rates)."""
-    a = math.sqrt((KAPPA * R_AIR) * t)
+    a = _sound(t)
     num = _qc_over_p(mach)
     den = mach * (1.0 + _HALF_KM1 * mach**2) ** (_EXP - 1.0)
     ratio = num / den if den > 0.0 else 0.0
@@ -184,7 +189,7 @@ def _cas_to_mach_tas(cas: FloatArray, h: FloatArray, isa_dev: FloatArray,
         if not _range(mach, 0.0, MACH_MAX, False, True):
             return False
         mach_out[i] = mach
-        tas_out[i] = mach * math.sqrt((KAPPA * R_AIR) * t)
+        tas_out[i] = mach * _sound(t)
     return True
 
 
@@ -202,7 +207,7 @@ def _mach_to_cas_tas(mach: FloatArray, h: FloatArray, isa_dev: FloatArray,
         if not _range(cas, 0.0, A0, False, True):
             return False
         cas_out[i] = cas
-        tas_out[i] = mach[i] * math.sqrt((KAPPA * R_AIR) * t)
+        tas_out[i] = mach[i] * _sound(t)
     return True
 
 
@@ -242,7 +247,7 @@ def _dtas_dh_mach(mach: FloatArray, h: FloatArray, isa_dev: FloatArray, out: Flo
     """kernels.dtas_dh_constant_mach_unchecked (no range: always True)."""
     for i in range(mach.size):
         t = _t_std(h[i]) + isa_dev[i]
-        v = mach[i] * math.sqrt((KAPPA * R_AIR) * t)
+        v = mach[i] * _sound(t)
         out[i] = v / (2.0 * t) * _dt_dh(h[i])
     return True
 
@@ -253,7 +258,7 @@ def _cas_partials(tas: FloatArray, h: FloatArray, isa_dev: FloatArray,
     """kernels.cas_partials_unchecked (no range: always True)."""
     for i in range(tas.size):
         t = _t_std(h[i]) + isa_dev[i]
-        a = math.sqrt((KAPPA * R_AIR) * t)
+        a = _sound(t)
         mach = tas[i] / a
         p = _p(h[i])
         qc = p * _qc_over_p(mach)
