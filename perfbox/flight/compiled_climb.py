@@ -160,10 +160,8 @@ def run(segment: Climb, trims: CompiledTrims, nodes: NodeConditions, rows: IntAr
     c = nodes.condition
     n = at.size
     ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
-    tail = np.ascontiguousarray(np.broadcast_to(nodes.wind.tail, (n,)), dtype=float)
-    cross = np.ascontiguousarray(np.broadcast_to(nodes.wind.cross, (n,)), dtype=float)
-    fuel = np.ascontiguousarray(np.broadcast_to(trims.inputs.fuel_flow, (n,)), dtype=float)
-    dvdt = np.ascontiguousarray(np.broadcast_to(trims.inputs.dvdt, (n,)), dtype=float)
+    tail, cross = _flat(nodes.wind.tail, n), _flat(nodes.wind.cross, n)
+    fuel, dvdt = _flat(trims.inputs.fuel_flow, n), _flat(trims.inputs.dvdt, n)
     ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])
     p = trims.prepared
     x0 = trims.start.copy()
@@ -211,12 +209,22 @@ class Outputs(NamedTuple):
     passes: npt.NDArray[np.int64]
 
 
+def _flat(values: Any, n: int) -> FloatArray:
+    """``values`` as a C-contiguous float64 array of the ``n`` nodes (broadcast if need be;
+    itself when it is one already)."""
+    if (isinstance(values, np.ndarray) and values.shape == (n,) and values.dtype == np.float64
+            and values.flags.c_contiguous):
+        return values
+    return np.ascontiguousarray(np.broadcast_to(values, (n,)), dtype=float)
+
+
 def _layout(rows: IntArray, at: IntArray, scenario_rows: IntArray, m: int
             ) -> tuple[IntArray, IntArray]:
     """Where each of the rows ``scenario_rows`` (of ``m``) starts among the flat nodes
     ``at`` (offsets, one more than the rows), and each node's column."""
     counts = np.bincount(rows[at], minlength=m)[scenario_rows]
-    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.intp)
+    offsets = np.zeros(counts.size + 1, dtype=np.intp)
+    np.cumsum(counts, out=offsets[1:])
     return offsets, _cols(offsets)
 
 
@@ -230,7 +238,7 @@ def _outputs(x0: FloatArray, y: NodeStates, node_rows: IntArray, cols: IntArray,
     n = x0.shape[1]
     return Outputs(x=x0.copy(), residual=np.zeros((3, n)), converged=np.zeros(n, dtype=bool),
                    iterations=np.zeros(n, dtype=np.int64), in_range=np.zeros(n, dtype=bool),
-                   state_at=np.stack([a[node_rows, cols] for a in (y.t, y.x, y.mass, y.h)]),
+                   state_at=np.stack((y.t, y.x, y.mass, y.h))[:, node_rows, cols],
                    twist=np.array(twist_deg, dtype=float),
                    state=np.zeros(m, dtype=np.int64),
                    passes=np.full(m, passes, dtype=np.int64))

@@ -44,7 +44,15 @@ from perfbox import atmosphere as atm
 from perfbox import compiled
 from perfbox.aircraft import engine_kernel
 from perfbox.flight import compiled_accel, compiled_climb
-from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
+from perfbox.flight.compiled_climb import (
+    Passes,
+    Rules,
+    _flat,
+    _layout,
+    _outputs,
+    _run_rows,
+    _search_args,
+)
 from perfbox.flight.model import CompiledTrims
 from perfbox.flight.segments import Climb, Level, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -102,8 +110,7 @@ def run(segment: Level | Climb, trims: CompiledTrims, engine: tuple[Any, ...],
     offsets, cols = _layout(rows, at, scenario_rows, s.shape[0])
     c = nodes.condition
     n = at.size
-    tail = np.ascontiguousarray(np.broadcast_to(nodes.wind.tail, (n,)), dtype=float)
-    cross = np.ascontiguousarray(np.broadcast_to(nodes.wind.cross, (n,)), dtype=float)
+    tail, cross = _flat(nodes.wind.tail, n), _flat(nodes.wind.cross, n)
     points = np.ascontiguousarray(np.stack([np.broadcast_to(a, (n,)) for a in (
         c.altitude, c.mach, c.isa_dev)]), dtype=float)
     ex = np.zeros(n, dtype=bool) if exempt is None else np.ascontiguousarray(exempt[at])

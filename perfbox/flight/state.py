@@ -158,8 +158,11 @@ class NodeConditions:
             return a.take(picked) if hasattr(a, "take") else a  # e.g. a configuration
 
         c = self.condition
-        condition = replace(c, **{f.name: pick(getattr(c, f.name)) for f in fields(c)
-                                  if f.init and f.name != "mass"}, mass=mass)
+        if picked is None:  # (every node: only the masses change)
+            condition = replace(c, mass=mass)
+        else:
+            condition = replace(c, **{f.name: pick(getattr(c, f.name)) for f in fields(c)
+                                      if f.init and f.name != "mass"}, mass=mass)
         w = self.wind
         out = NodeConditions(scenario=pick(self.scenario), condition=condition,
                              distance=distance,
