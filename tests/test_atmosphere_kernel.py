@@ -72,8 +72,9 @@ def test_fast_paths_equal_numpy(name, n):
 
 
 def test_shapes_and_the_numpy_path():
-    """A 2-D grid and a 0-d array keep their shapes; arrays of other shapes (numpy
-    broadcasts them), other dtypes and more than MAX_POINTS points take numpy's path."""
+    """A 2-D grid keeps its shape; 0-d arrays (numpy then returns its scalars), arrays of
+    other shapes (numpy broadcasts them), other dtypes and more than MAX_POINTS points
+    take numpy's path."""
     p = _points(60, seed=5)
     grid = [p["cas"].reshape(6, 10), p["h"].reshape(6, 10), p["isa"].reshape(6, 10)]
     ref, got = both(lambda: K.cas_to_mach_tas_array(*grid))
@@ -81,8 +82,10 @@ def test_shapes_and_the_numpy_path():
         assert g.shape == (6, 10)
         np.testing.assert_allclose(g, r, rtol=RTOL, atol=0.0)
     ref, got = both(lambda: K.density_array(p["h"][3].reshape(()), p["isa"][3].reshape(())))
-    assert np.shape(got) == () and got == pytest.approx(ref, rel=RTOL)
+    assert np.shape(got) == () and type(got) is type(ref) and got == ref
     compiled.set_kernel("numba")
+    assert node_kernel.compute("_density", 1, p["h"][3].reshape(()), p["isa"][3].reshape(())
+                               ) is None
     assert node_kernel.compute("_density", 1, p["h"], p["isa"][:1]) is None  # broadcast
     assert node_kernel.compute("_density", 1, p["h"], p["isa"].astype(np.float32)) is None
     big = np.zeros(node_kernel.MAX_POINTS + 1)

@@ -70,10 +70,12 @@ def compute(name: str, outputs: int, *arrays: Any) -> list[FloatArray] | None:
     """The driver ``name`` over the points of ``arrays``: its ``outputs`` arrays, shaped
     as the inputs; None where the fast path does not apply (numpy's kernels then compute):
     the kernels are numpy, an argument is not a float64 ndarray of the first one's shape
-    (a scalar, a Series, arrays to broadcast), there are more than :data:`MAX_POINTS`
-    points, or a point is out of range (numpy's checked function then raises)."""
+    (a scalar, a 0-d array, a Series, arrays to broadcast), there are more than
+    :data:`MAX_POINTS` points, or a point is out of range (numpy's checked function then
+    raises)."""
     first = arrays[0]
-    if type(first) is not np.ndarray or first.dtype != np.float64 or first.size > MAX_POINTS:
+    if (type(first) is not np.ndarray or first.dtype != np.float64 or first.ndim == 0
+            or first.size > MAX_POINTS):
         return None
     shape = first.shape
     flat = []

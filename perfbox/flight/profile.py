@@ -220,8 +220,6 @@ def _long_histories(seq: Sequence, index: pd.Index) -> pd.DataFrame:
     return long if seq.descent is None else configuration_columns(long)
 
 
-
-
 def configuration_columns(history: pd.DataFrame) -> pd.DataFrame:
     """A history with the configuration columns (clean where the history has none)."""
     out = history.copy()
