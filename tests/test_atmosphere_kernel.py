@@ -87,6 +87,11 @@ def test_shapes_and_the_numpy_path():
     assert node_kernel.compute("_density", 1, p["h"][3].reshape(()), p["isa"][3].reshape(())
                                ) is None
     assert node_kernel.compute("_density", 1, p["h"], p["isa"][:1]) is None  # broadcast
+    frozen = p["h"].copy()
+    frozen.setflags(write=False)  # (copied for the compiled call: no second signature)
+    assert node_kernel.compute("_density", 1, frozen, p["isa"]) is not None
+    assert [sig for sig in node_kernel._drivers["_density"].signatures
+            if any(getattr(a, "readonly", False) for a in sig)] == []
     assert node_kernel.compute("_density", 1, p["h"], p["isa"].astype(np.float32)) is None
     big = np.zeros(node_kernel.MAX_POINTS + 1)
     assert node_kernel.compute("_density", 1, big, big) is None

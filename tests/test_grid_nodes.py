@@ -44,6 +44,8 @@ def test_compiled_grid_equals_numpy(m, p):
     ref, got = both(lambda: subdivide(b, 100.0))
     assert got.shape == ref.shape and np.array_equal(got, ref)
     assert grid_nodes.subdivide(b, 100.0) is not None  # it ran compiled
+    b.setflags(write=False)  # (copied for the compiled call: no second signature)
+    assert np.array_equal(grid_nodes.subdivide(b, 100.0), ref)
 
 
 def test_compiled_grid_declines_what_it_does_not_cover():

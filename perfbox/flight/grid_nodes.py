@@ -36,7 +36,8 @@ def subdivide(breaks: FloatArray, step: float) -> FloatArray | None:
     if not _drivers:
         compiled.jit_functions(globals(), _per_row.names, ())
         _drivers.update(counts=globals()["_counts"], fill=globals()["_fill"])
-    breaks = np.ascontiguousarray(breaks)
+    if not (breaks.flags.c_contiguous and breaks.flags.writeable):  # (one signature)
+        breaks = np.array(breaks, order="C")
     counts = np.empty(breaks.shape, dtype=np.intp)  # per piece, then each row's total
     total = _drivers["counts"](breaks, float(step), counts)
     out = np.empty((breaks.shape[0], total + 1))
