@@ -233,6 +233,16 @@ def part_of(values: Any, start: int, stop: int) -> Any:
     return np.ascontiguousarray(values[..., start:stop])
 
 
+def one_layout(values: np.ndarray) -> np.ndarray:
+    """``values`` as the compiled kernels take an array, in one numba signature: itself
+    when C-contiguous and writable, else a C-contiguous copy (a read-only array, a pandas
+    column's say, or a strided view would have numba compile another signature: 0.6 s at
+    its first call, measured)."""
+    if values.flags.c_contiguous and values.flags.writeable:
+        return values
+    return np.array(values, order="C")
+
+
 def joined(parts: list[Any]) -> Any:
     """The results of :func:`run_split`'s parts as one: an array, or each array of a
     tuple, joined along its last axis (the points) in the parts' order."""

@@ -82,10 +82,7 @@ def compute(name: str, outputs: int, *arrays: Any) -> list[FloatArray] | None:
     for a in arrays:
         if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
             return None
-        # (one compiled signature: C-contiguous, writable 1-D arrays; a read-only array,
-        # a pandas column's say, would make numba compile another)
-        flat.append(a if a.ndim == 1 and a.flags.c_contiguous and a.flags.writeable
-                    else np.array(a, order="C").reshape(-1))
+        flat.append(compiled.one_layout(a).reshape(-1))
     if compiled.kernel_name() != "numba":
         return None
     driver = _drivers.get(name) or _driver(name)

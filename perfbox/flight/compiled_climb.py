@@ -210,11 +210,10 @@ class Outputs(NamedTuple):
 
 
 def _flat(values: Any, n: int) -> FloatArray:
-    """``values`` as a C-contiguous float64 array of the ``n`` nodes (broadcast if need be;
-    itself when it is one already)."""
-    if (isinstance(values, np.ndarray) and values.shape == (n,) and values.dtype == np.float64
-            and values.flags.c_contiguous):
-        return values
+    """``values`` as a float64 array of the ``n`` nodes in the kernels' layout
+    (:func:`perfbox.compiled.one_layout`; broadcast if need be)."""
+    if isinstance(values, np.ndarray) and values.shape == (n,) and values.dtype == np.float64:
+        return compiled.one_layout(values)
     return np.ascontiguousarray(np.broadcast_to(values, (n,)), dtype=float)
 
 

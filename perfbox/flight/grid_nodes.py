@@ -36,8 +36,7 @@ def subdivide(breaks: FloatArray, step: float) -> FloatArray | None:
     if not _drivers:
         compiled.jit_functions(globals(), _per_row.names, ())
         _drivers.update(counts=globals()["_counts"], fill=globals()["_fill"])
-    if not (breaks.flags.c_contiguous and breaks.flags.writeable):  # (one signature)
-        breaks = np.array(breaks, order="C")
+    breaks = compiled.one_layout(breaks)
     counts = np.empty(breaks.shape, dtype=np.intp)  # per piece, then each row's total
     total = _drivers["counts"](breaks, float(step), counts)
     out = np.empty((breaks.shape[0], total + 1))

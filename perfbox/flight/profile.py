@@ -208,16 +208,11 @@ def _run(
     return ordered, seq
 
 
-def _history(seq: Sequence) -> pd.DataFrame:
-    """The one scenario's history of a run of one."""
-    history = seq.history.frames()[0]
+def _history(seq: Sequence, index: pd.Index | None = None) -> pd.DataFrame:
+    """The one scenario's history of a run of one (``index`` None), or every scenario's
+    in one frame indexed by (``scenario``, ``node``), the scenarios labelled ``index``."""
+    history = seq.history.frames()[0] if index is None else seq.history.long_frame(index)
     return history if seq.descent is None else configuration_columns(history)
-
-
-def _long_histories(seq: Sequence, index: pd.Index) -> pd.DataFrame:
-    """Every scenario's history in one frame indexed by (``scenario``, ``node``)."""
-    long = seq.history.long_frame(index)
-    return long if seq.descent is None else configuration_columns(long)
 
 
 def configuration_columns(history: pd.DataFrame) -> pd.DataFrame:
@@ -546,7 +541,7 @@ def fly_batch(
     summary = pd.DataFrame(columns, index=frame.index)
     out: list[Any] = [summary]
     if histories:
-        out.append(_long_histories(run, frame.index))
+        out.append(_history(run, frame.index))
     if waypoints:
         assert route is not None
         out.append(_waypoints(route, run, np.arange(len(frame)), frame.index))

@@ -174,12 +174,11 @@ class History:
         then the final nodes by scenario, in that order), shape (rows, extra)."""
         return None
 
-    def _table(self) -> tuple[list[str], IntArray, FloatArray, npt.NDArray[np.object_],
-                              IntArray] | None:
-        """Every recorded row, scenario after scenario (each in the order flown): the
-        numeric column names, each row's scenario, its values (numeric columns then
-        :meth:`extra_columns`), its segment label, and where each of the ``n`` scenarios'
-        rows start (n + 1 bounds); None when nothing was recorded."""
+    def _table(self) -> tuple[FloatArray, npt.NDArray[np.object_], IntArray] | None:
+        """Every recorded row, scenario after scenario (each in the order flown): its
+        values (numeric columns then :meth:`extra_columns`), its segment label, and where
+        each of the ``n`` scenarios' rows start (n + 1 bounds); None when nothing was
+        recorded."""
         chunks = list(self.chunks)
         for i, (row, label) in sorted(self.final.items()):
             chunks.append((np.array([i]), row[None, :], np.array([label], dtype=object)))
@@ -193,17 +192,18 @@ class History:
             rows = np.concatenate((rows, added), axis=1)
         order = np.argsort(ids, kind="stable")
         ids, rows, labels = ids[order], rows[order], labels[order]
-        return self._columns(), ids, rows, labels, np.searchsorted(ids, np.arange(self.n + 1))
+        return rows, labels, np.searchsorted(ids, np.arange(self.n + 1))
 
     def _columns(self) -> list[str]:
+        """The numeric columns, before ``segment`` and :meth:`extra_columns`."""
         return [*COLUMNS, *(CONFIG_COLUMNS if self.configuration else ()),
                 *(TWIST_LIMIT_COLUMNS if self.twist_limit else ())]
 
-    def _frame(self, columns: list[str], rows: FloatArray, labels: npt.NDArray[np.object_]
-               ) -> pd.DataFrame:
+    def _frame(self, rows: FloatArray, labels: npt.NDArray[np.object_]) -> pd.DataFrame:
         """The history frame of ``rows``: one frame of every numeric column, then the
         flags and the segment labels in their place (a few pandas operations, however
         many rows and columns)."""
+        columns = self._columns()
         frame = pd.DataFrame(rows, columns=[*columns, *self.extra_columns()])
         if self.configuration:
             frame["gear_down"] = frame["gear_down"] > 0.5
@@ -218,9 +218,9 @@ class History:
         if table is None:
             columns = [*self._columns(), "segment", *self.extra_columns()]
             return [pd.DataFrame(columns=columns) for _ in range(self.n)]
-        columns, _, rows, labels, bounds = table
-        return [self._frame(columns, rows[bounds[k]:bounds[k + 1]],
-                            labels[bounds[k]:bounds[k + 1]]) for k in range(self.n)]
+        rows, labels, bounds = table
+        return [self._frame(rows[bounds[k]:bounds[k + 1]], labels[bounds[k]:bounds[k + 1]])
+                for k in range(self.n)]
 
     def long_frame(self, index: pd.Index) -> pd.DataFrame:
         """Every scenario's history in one frame indexed by (``scenario``, ``node``), the
@@ -230,9 +230,9 @@ class History:
         if table is None:
             frames = self.frames()
             return pd.concat(frames, keys=list(index), names=["scenario", "node"])
-        columns, _, rows, labels, bounds = table
+        rows, labels, bounds = table
         counts = np.diff(bounds)
-        frame = self._frame(columns, rows, labels)
+        frame = self._frame(rows, labels)
         node = np.arange(rows.shape[0]) - np.repeat(bounds[:-1], counts)
         # every scenario a level, those without a node too, in the batch's order (as
         # pd.concat of the frames with the labels as keys makes it)
