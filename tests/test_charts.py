@@ -146,10 +146,11 @@ def test_climb_table_time_to_fl350_equals_the_flown_climb(ac) -> None:
         flown = perfbox.fly(ac, FlightProfile(start_alt_ft=1500.0, cruise_alt_ft=35000.0),
                             mass_kg=r.mass_kg, isa_dev_K=r.isa_dev_K)
         s = flown.summary
-        # the same nodes up to FL350: equal to round-off
-        assert r.time_min * 60.0 == pytest.approx(s["climb_time_s"], rel=1e-9)
-        assert r.distance_km == pytest.approx(s["climb_distance_km"], rel=1e-9)
-        assert r.fuel_kg == pytest.approx(s["climb_fuel_kg"], rel=1e-9)
+        # the same nodes up to FL350, each climb's masses converged to the Picard
+        # tolerance (1 g per node; the two may stop after different passes): 1e-6
+        assert r.time_min * 60.0 == pytest.approx(s["climb_time_s"], rel=1e-6)
+        assert r.distance_km == pytest.approx(s["climb_distance_km"], rel=1e-6)
+        assert r.fuel_kg == pytest.approx(s["climb_fuel_kg"], rel=1e-6)
     # hotter and heavier climbs take longer
     t = table.set_index(["isa_dev_K", "mass_kg", "level_ft"])["time_min"]
     assert t[(10.0, 30000.0, 35000.0)] > t[(-10.0, 30000.0, 35000.0)]

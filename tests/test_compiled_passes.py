@@ -176,7 +176,7 @@ def test_a_cruise_beyond_mcr_fails_as_in_the_numpy_passes(
     # Heavy at ISA+10 with a residual rate of 1 ft/min the climbs reach levels where level
     # flight needs more than the MCR rating: the cruise's end test fails the scenario at
     # the same node, with the same message, in the compiled passes as in numpy's.
-    scenarios = pd.DataFrame({"mass_kg": 34000.0, "cruise_alt_ft": [38500.0, 39000.0, 40000.0],
+    scenarios = pd.DataFrame({"mass_kg": 34000.0, "cruise_alt_ft": [38500.0, 39000.0, 39500.0],
                               "mach": 0.77, "cas2_kt": 290.0, "cruise_distance_km": 300.0,
                               "isa_dev_K": 10.0})
     kw: dict[str, Any] = {"residual_roc_fpm": 1.0, "strategy": strategy, "histories": True}

@@ -102,19 +102,20 @@ def test_max_passes_stops_early(ac) -> None:
     assert abs(burn_one / burn_full - 1.0) < 0.01, (burn_one, burn_full)
 
 
-def test_the_predicted_stop_saves_a_pass_within_the_tolerance(ac, monkeypatch) -> None:
+def test_the_predicted_stop_is_within_the_tolerance(ac, monkeypatch) -> None:
     # The reference: the same sweep with the stop on the last change alone, and iterated
-    # to 1e-9 kg. The predicted stop (PREDICTED_STOP) ends it a pass earlier (measured:
-    # 2 passes against 3, and 5 to 1e-9 kg) with every node's mass within the tolerance of
-    # the reference (measured: 2e-5 kg). Its rates were those at masses up to 50 g off,
-    # 2e-6 of these masses: time and distance to 1e-6 relative (measured: 3e-7).
+    # to 1e-9 kg. With the Newton step on the masses (perfbox.flight.mass_newton) this
+    # idle descent converges in 2 passes either way (measured; 3 to 1e-9 kg), with every
+    # node's mass within the tolerance of the reference (measured: 3e-8 kg). Its rates
+    # were those at masses at most 50 g off, 2e-6 of these masses: time and distance to
+    # 1e-6 relative (measured: 5e-10).
     run = descend(ac, [27000.0, 30000.0, 33000.0])[3]
     predicted = run()
     monkeypatch.setattr(sweep_module, "PREDICTED_STOP", 0.0)
     plain = run()
     monkeypatch.setattr(sweep_module, "MASS_TOLERANCE_KG", 1e-9)
     exact = run()
-    assert predicted.passes < plain.passes < exact.passes
+    assert predicted.passes <= plain.passes < exact.passes
     valid = np.arange(exact.s.shape[1])[None, :] <= exact.last[:, None]
     assert np.array_equal(predicted.s, exact.s)
     assert np.all(np.abs(predicted.y.mass - exact.y.mass)[valid] <= MASS_TOLERANCE_KG)
@@ -122,3 +123,26 @@ def test_the_predicted_stop_saves_a_pass_within_the_tolerance(ac, monkeypatch) -
     for name in ("t", "x"):
         got, want = getattr(predicted.y, name)[inner], getattr(exact.y, name)[inner]
         assert np.allclose(got, want, rtol=1e-6, atol=0.0), name
+
+
+def test_the_predicted_stop_saves_passes_on_the_standard_climb(ac, monkeypatch) -> None:
+    # The standard climb to FL350 (its acceleration at 10,000 ft and cruise included): the
+    # predicted stop ends some of its sweeps a pass earlier (measured: 12 passes over its
+    # sweeps against 14 on the last change alone; 15 against 16 with min_time).
+    picard = sweep_module._picard
+    counts: list[int] = []
+
+    def counted(*args, **kwargs):
+        out = picard(*args, **kwargs)
+        counts.append(out[-1])
+        return out
+
+    monkeypatch.setattr(sweep_module, "_picard", counted)
+    profile = perfbox.FlightProfile(cas2_kt=290.0, mach=0.77, cruise_alt_ft=35000.0)
+    totals = []
+    for stop in (sweep_module.PREDICTED_STOP, 0.0):
+        monkeypatch.setattr(sweep_module, "PREDICTED_STOP", stop)
+        counts.clear()
+        perfbox.fly(ac, profile, mass_kg=30000.0)
+        totals.append(sum(counts))
+    assert totals[0] < totals[1]

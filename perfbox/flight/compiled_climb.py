@@ -23,7 +23,11 @@ until the scenario has converged, with the sweep's own rules:
   Euler, in the operations' order of :func:`perfbox.flight.sweep._integrate`;
 - converged when no node's mass moved by more than the tolerance, or (the wind not
   depending on the course) its last change and the contraction measured by the first two
-  passes predict the next one within it.
+  passes predict the next one within it;
+- otherwise the next pass starts from the Newton step on the masses of
+  :mod:`perfbox.flight.mass_newton` (the nodes' rate-of-climb derivatives in the mass from
+  the Newton iteration's last Jacobians), and each node's trim from the pass's unknowns
+  moved along their derivatives in the mass to its new mass.
 
 A scenario whose trim does not converge at some node in a pass is handed back before that
 pass: the sweep's numpy pass flies it again, with the scipy fallback of the trims. The
@@ -45,11 +49,12 @@ import numpy.typing as npt
 from perfbox import atmosphere as atm
 from perfbox import compiled
 from perfbox.aircraft.winglet import kernel as winglet_kernel
+from perfbox.flight.mass_newton import MIN_DENOMINATOR
 from perfbox.flight.model import CompiledTrims, TwistSearch
 from perfbox.flight.segments import Climb, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
 from perfbox.trim import kernel, twist_kernel
-from perfbox.trim.kernel import INERTIA, MACH, MASS, WEIGHT
+from perfbox.trim.kernel import INERTIA, KV1, KW, MACH, MASS, WEIGHT
 from perfbox.units import G0
 
 FloatArray = npt.NDArray[np.float64]
@@ -282,7 +287,8 @@ def _compiled() -> Callable[..., Any]:
         compiled.jit_functions(globals(), _per_row.names, (), imported={
             "_newton_points": kernel._compiled(),
             "_search_points": twist_kernel._compiled(),
-            "_terms_points": winglet_kernel._compiled()})
+            "_terms_points": winglet_kernel._compiled(),
+            "_newton_step": kernel._newton_step})
         _driver = globals()["_climb_rows"]
     return _driver
 
@@ -291,7 +297,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
     raise NotImplementedError
 
 
-_newton_points = _search_points = _terms_points = _unbound
+_newton_points = _search_points = _terms_points = _newton_step = _unbound
 
 
 @_per_row
@@ -327,6 +333,9 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     f = np.zeros((4, k))
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
+    g_fuel = np.zeros(k)  # each node's G [1/m] (perfbox.flight.mass_newton)
+    dx_dm = np.zeros((3, k))  # its unknowns' derivatives in the mass [per kg]
+    mass_at = np.zeros(k)  # the masses it was trimmed at [kg]
     for i in range(first_row, stop_row):
         r = order[i]
         a, b = offsets[i], offsets[i + 1]
@@ -342,14 +351,18 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 state[i] = 3
                 break
             d = data[:, a:b].copy()
+            x_start = warm[:, a:b].copy()
             for j in range(nn):
                 mass = ym[r, j]
                 d[WEIGHT, j] = mass * G0
                 d[MASS, j] = mass
                 if inertia:
                     d[INERTIA, j] = mass * dvdt[a + j]
+                if p > passes0:  # the last pass's unknowns moved to the new mass
+                    for u in range(3):
+                        x_start[u, j] += dx_dm[u, j] * (mass - mass_at[j])
             xs, rs, cv, it, ins, jac = _newton_points(
-                warm[:, a:b].copy(), d, unknown, max_step, tol, max_iter, constants, tables,
+                x_start, d, unknown, max_step, tol, max_iter, constants, tables,
                 flown, gg, a_lo, a_hi, configured, config)
             if not cv.all():
                 state[i] = 2  # the numpy pass, with its fallback, flies this one
@@ -370,6 +383,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 a_lo, a_hi = search[11], search[12]  # (the fit's α range)
                 row_twist[:] = best
             p += 1
+            _mass_slopes(xs, jac, d, tas[a:b], ratio[a:b], fuel[a:b], g_fuel, dx_dm, mass_at)
             # the rates at the nodes and the first that ends the climb
             first = k
             f[:, :] = 0.0
@@ -397,12 +411,68 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)
+            if not converged and unknown == 0:  # (γ the unknown: a climb at a rating)
+                for j in range(k):
+                    if j >= nn or j > first or not good[j] or not np.isfinite(g_fuel[j]):
+                        g_fuel[j] = 0.0
+                _newton_masses(s, r, ym, new, g_fuel, euler)
             _commit(a, nn, r, xs, rs, cv, it, ins, row_twist, new, yt, yx, ym, yh, warm, out_x,
                     out_r, out_conv, out_iter, out_inside, state_at, out_twist)
             done_passes[i] = p
             if converged:
                 state[i] = 1
                 break
+
+
+@_per_row
+def _mass_slopes(xs: FloatArray, jac: FloatArray, d: FloatArray, tas: FloatArray,
+                 ratio: FloatArray, fuel: FloatArray, g_fuel: FloatArray, dx_dm: FloatArray,
+                 mass_at: FloatArray) -> None:
+    """A row's nodes' mass sensitivities at their solved trims ``xs`` (3, nn), Jacobians
+    ``jac`` and inputs ``d``, as :mod:`perfbox.flight.mass_newton` forms them: the unknowns'
+    derivatives in the mass into ``dx_dm`` (3, K), G [1/m] into ``g_fuel`` (K,), the masses
+    into ``mass_at``."""
+    for j in range(xs.shape[1]):
+        sin_g, cos_g = math.sin(xs[2, j]), math.cos(xs[2, j])
+        w, mass = d[WEIGHT, j], d[MASS, j]
+        dr = (-(sin_g * (d[KV1, j] + d[KW, j] * cos_g) + d[INERTIA, j] / w) / mass,
+              -cos_g / mass, 0.0)
+        slope = _newton_step(((jac[0, 0, j], jac[0, 1, j], jac[0, 2, j]),
+                              (jac[1, 0, j], jac[1, 1, j], jac[1, 2, j]),
+                              (jac[2, 0, j], jac[2, 1, j], jac[2, 2, j])), dr)
+        roc = tas[j] * sin_g * ratio[j]
+        g_fuel[j] = fuel[j] * (tas[j] * cos_g * ratio[j] * slope[2]) / (roc * roc)
+        dx_dm[0, j], dx_dm[1, j], dx_dm[2, j] = slope
+        mass_at[j] = mass
+
+
+@_per_row
+def _newton_masses(s: FloatArray, r: int, ym: FloatArray, new: FloatArray, g_fuel: FloatArray,
+                   euler: bool) -> None:
+    """Row ``r``'s next masses (``new[2]``, integrated from the trims at ``ym[r]``) corrected
+    by the linearised step, as :func:`perfbox.flight.mass_newton.corrected` does (left as
+    they are where it would leave them)."""
+    k = s.shape[1]
+    out = np.empty(k)
+    out[0] = new[2, 0]
+    c = 0.0
+    ok = True
+    for j in range(1, k):
+        ds = s[r, j] - s[r, j - 1]
+        e0 = new[2, j - 1] - ym[r, j - 1]
+        if euler:
+            c = c + ds * g_fuel[j - 1] * (e0 + c)
+        else:
+            e1 = new[2, j] - ym[r, j]
+            den = 1.0 - 0.5 * ds * g_fuel[j]
+            ok = ok and den >= MIN_DENOMINATOR
+            c = (c * (1.0 + 0.5 * ds * g_fuel[j - 1])
+                 + 0.5 * ds * (g_fuel[j - 1] * e0 + g_fuel[j] * e1)) / den
+        out[j] = new[2, j] + c
+        ok = ok and np.isfinite(out[j])
+    if ok:
+        for j in range(1, k):
+            new[2, j] = out[j]
 
 
 @_per_row

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from perfbox.aircraft.aero import AeroModel
 from perfbox.aircraft.engine import EngineModel
 from perfbox.aircraft.winglet.correction import WingletFit
+from perfbox.flight import mass_newton
 from perfbox.flight.state import (
     Attitude,
     NodeConditions,
@@ -370,6 +371,27 @@ class TrimModel:
             reuse = Reuse(reuse.inputs, None if terms is None else twist, terms)
         sol = solution(self.aircraft, inputs, x, residual, converged, iterations, in_range)
         return _trimmed(nodes, sol, twist, sol.speedbrake_deg, sol.below_idle, reuse)
+
+    def mass_slopes(self, trimmed: TrimmedNodes) -> FloatArray | None:
+        """The derivatives of the unknowns (α, δ_stab, γ) in the mass [rad/kg], (3, n), at
+        the solved trims of ``trimmed`` (a rated climb's or descent's, γ unknown), from the
+        trim's Jacobian there (:func:`perfbox.flight.mass_newton.unknowns_slope`); None
+        where ``trimmed`` does not hold what this model made them from."""
+        reuse, attitude = trimmed.inputs, trimmed.attitude
+        if not isinstance(reuse, Reuse) or attitude is None:
+            return None
+        inputs = reuse.inputs.with_twist(reuse.twist_deg)
+        if inputs.unknown is not Unknown.GAMMA:
+            return None
+        problem = Problem(self.aircraft, inputs, reuse.twist_terms)
+        x = attitude.warm_start
+        _, jac = problem.fun_jac(x, np.arange(inputs.size))
+        n = inputs.size
+        inertia = np.zeros(n) if problem.inertia is None else np.broadcast_to(
+            problem.inertia, (n,))
+        return mass_newton.unknowns_slope(jac, x[2], np.broadcast_to(problem.kv1, (n,)),
+                                          np.broadcast_to(inputs.wind_factor, (n,)), inertia,
+                                          problem.weight, inputs.mass)
 
     def _flies_twist(self, twist: FloatArray) -> bool:
         """Whether trims at the twists ``twist`` [deg] need the winglet correction (at the

@@ -17,11 +17,13 @@ altitude by :data:`ALTITUDE_TOLERANCE_M`); a scenario that has converged is
 frozen. Where the wind does not depend on the course, a sweep whose twist is
 settled also stops when its last change is small (:data:`PREDICTED_STOP`) and
 the contraction its first two passes measured predicts the next change within
-the tolerance. Typically 2–4 passes. The strategies choose each node's twist in
-pass :data:`TWIST_PASS`, at the masses the passes before integrated (those
-fly the reference twist: the first pass's masses are the start's, too far
-off for a choice worth its search), and keep it after; a scenario with a
-strategy runs that pass at least. With a twist
+the tolerance. A climb's (or idle descent's) next pass starts from a Newton step
+on the masses (:mod:`perfbox.flight.mass_newton`), not from the masses the pass
+integrated: the same fixed point, one pass fewer. Typically 2–4 passes. The
+strategies choose each node's twist in pass :data:`TWIST_PASS`, at the masses the
+passes before integrated (those fly the reference twist: the first pass's masses
+are the start's, too far off for a choice worth its search), and keep it after; a
+scenario with a strategy runs that pass at least. With a twist
 actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
 the actuator can follow of that choice, at the latest pass's node times, and a
 scenario has converged when that twist, too, has stopped moving (by
@@ -43,7 +45,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from perfbox.flight import actuator, compiled_accel, compiled_climb, compiled_level
+from perfbox import atmosphere as atm
+from perfbox.flight import actuator, compiled_accel, compiled_climb, compiled_level, mass_newton
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -258,6 +261,9 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     # (a wind along the course moves the conditions with the distances: no prediction)
     predictable = scenarios.wind_model is None or not scenarios.wind_model.needs_course
     limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
+    # a climb's (or idle descent's) next masses by the Newton step (mass_newton)
+    steps = (_MassSteps.of(m, k, rows.size) if reuse and isinstance(segment, Climb)
+             and hasattr(model, "mass_slopes") else None)
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     first_moved = rho = None
@@ -269,6 +275,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     fast = choosing and hasattr(model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
+        ran = None
         if fast and (passes > TWIST_PASS or (passes == 1 and choosing)
                      or not strategic[~done].any()):
             fast = False  # (once: a row handed back is flown by the numpy passes)
@@ -279,6 +286,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
                                    first_moved, rho, passes - 1, max_passes, euler,
                                    predictable)
             if ran is not None:
+                if steps is not None:
+                    steps.recorded = False  # (the compiled passes ran on from them)
                 ran_warm = ran.trimmed.attitude.warm_start  # type: ignore[union-attr]
                 part_rates, part_bad = _rates_bad(
                     segment, ran.nodes, ran.trimmed, rows[ran.at],
@@ -311,6 +320,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
                 prior = (last_nodes, last_trimmed, None if picked.size == at.size else picked)
             else:
                 prior = (nodes, trimmed, None if whole else np.flatnonzero(sel))
+        if steps is not None and warm is not None and ran is None:
+            warm = steps.start(warm, y.mass[rows, cols])
         if whole:
             nodes, trimmed, rates, bad = _pass(segment, model, scenarios, idx, s, y, rows, cols,
                                                twist, warm, passes == TWIST_PASS, exempt,
@@ -319,6 +330,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             flown = twist = trimmed.twist_deg
             warm = None if trimmed.attitude is None else trimmed.attitude.warm_start
             layers.clear()  # (older partial passes are behind this one)
+            if steps is not None:
+                steps = steps.record(model, nodes, trimmed, np.arange(rows.size), rows, cols)
         else:
             # a converged scenario is frozen: trim only the nodes of the others
             assert sel is not None and rates is not None and bad is not None
@@ -330,6 +343,8 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             layers.append((at, part_nodes, part_trimmed))
             rates[:, at] = part_rates
             bad[at] = part_bad
+            if steps is not None:
+                steps = steps.record(model, part_nodes, part_trimmed, at, rows[sel], cols[sel])
             flown = twist = _put(flown, part_trimmed.twist_deg, at)
             if warm is not None and part_trimmed.attitude is not None:
                 warm = _put(warm, part_trimmed.attitude.warm_start, at)
@@ -377,6 +392,10 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 converged |= steady & ((moved <= PREDICTED_STOP) & (rho <= MAX_CONTRACTION)
                                        & (moved * rho / (1.0 - rho) <= 1.0))
+        if steps is not None and not (converged | done).all():
+            # the rows going on start their next pass from the Newton step's masses
+            step = mass_newton.corrected(s, y.mass, new[2], np.where(used, steps.g, 0.0), euler)
+            new[2] = np.where((converged | done)[:, None], new[2], step)
         keep = done[:, None]
         y = NodeStates(*(np.where(keep, old, n) for old, n in
                          zip((y.t, y.x, y.mass, y.h), new, strict=True)))
@@ -391,6 +410,46 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
         trimmed = replace(trimmed, twist_limited=np.abs(trimmed.twist_deg - commanded)
                           > actuator.HELD_TOLERANCE_DEG)
     return y, nodes, trimmed, first, bad, count
+
+
+@dataclass
+class _MassSteps:
+    """What a climb's numpy passes keep for the Newton step on the masses
+    (:mod:`perfbox.flight.mass_newton`): each node's G = ∂F/∂m [1/m] (m, K), and over the
+    flat valid nodes the unknowns' derivatives in the mass [rad/kg] (3, n) and the masses
+    they were trimmed at [kg]."""
+
+    g: FloatArray
+    dx_dm: FloatArray
+    mass_at: FloatArray
+    recorded: bool = False
+
+    @classmethod
+    def of(cls, m: int, k: int, n: int) -> _MassSteps:
+        return cls(g=np.zeros((m, k)), dx_dm=np.zeros((3, n)), mass_at=np.zeros(n))
+
+    def record(self, model: NodeModel, nodes: NodeConditions, trimmed: TrimmedNodes,
+               at: IntArray, rows: IntArray, cols: IntArray) -> _MassSteps | None:
+        """The derivatives at the trimmed nodes ``at`` (flat; at ``rows``, ``cols``) of a
+        pass; None (Picard steps from now on) where the model gives none."""
+        slope = model.mass_slopes(trimmed)  # type: ignore[attr-defined]
+        if slope is None:
+            return None
+        c = nodes.condition
+        ratio = atm.rate_ratio_unchecked(c.altitude, c.isa_dev)
+        g = mass_newton.fuel_slope(slope[2], trimmed.gamma, c.tas, ratio, trimmed.fuel_flow)
+        self.g[rows, cols] = np.where(np.isfinite(g), g, 0.0)
+        self.dx_dm[:, at] = np.where(np.isfinite(slope), slope, 0.0)
+        self.mass_at[at] = c.mass
+        self.recorded = True
+        return self
+
+    def start(self, warm: FloatArray, mass: FloatArray) -> FloatArray:
+        """The next pass's Newton starts (3, n): the last pass's unknowns ``warm`` moved
+        along their derivatives to the nodes' masses ``mass`` [kg]."""
+        if not self.recorded or warm.shape != self.dx_dm.shape:
+            return warm
+        return warm + self.dx_dm * (mass - self.mass_at)
 
 
 def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntArray,
