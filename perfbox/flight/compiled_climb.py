@@ -334,7 +334,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
     g_fuel = np.zeros(k)  # each node's G [1/m] (perfbox.flight.mass_newton)
-    dx_dm = np.zeros((3, k))  # its unknowns' derivatives in the mass [per kg]
+    dx_dm = np.zeros((3, k))  # its unknowns' derivatives in the mass [rad/kg]
     mass_at = np.zeros(k)  # the masses it was trimmed at [kg]
     for i in range(first_row, stop_row):
         r = order[i]
@@ -358,7 +358,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 d[MASS, j] = mass
                 if inertia:
                     d[INERTIA, j] = mass * dvdt[a + j]
-                if p > passes0:  # the last pass's unknowns moved to the new mass
+                if p > passes0 and unknown == 0:  # the last pass's unknowns at the new mass
                     for u in range(3):
                         x_start[u, j] += dx_dm[u, j] * (mass - mass_at[j])
             xs, rs, cv, it, ins, jac = _newton_points(
