@@ -86,12 +86,9 @@ def test_the_unknowns_slopes_are_the_trims_derivatives_in_the_mass(ac: Any) -> N
     inputs, sol = solved(mass)
     problem = Problem(ac, inputs)
     _, jac = problem.fun_jac(sol.unknowns, np.arange(h.size))
-    n = h.size
     slope = mass_newton.unknowns_slope(
-        jac, sol.unknowns[2], np.broadcast_to(problem.kv1, (n,)),
-        np.broadcast_to(inputs.wind_factor, (n,)),
-        np.zeros(n) if problem.inertia is None else np.broadcast_to(problem.inertia, (n,)),
-        problem.weight, inputs.mass)
+        jac, sol.unknowns[2], problem.kv1, inputs.wind_factor,
+        0.0 if problem.inertia is None else problem.inertia, problem.weight, inputs.mass)
     up, down = solved(mass + 5.0)[1], solved(mass - 5.0)[1]
     central = (up.unknowns - down.unknowns) / 10.0  # (α, δ_stab, γ) per kg
     assert np.all(central[2] < 0.0) and np.all(central[0] > 0.0)  # heavier: flatter, higher α

@@ -383,7 +383,9 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 a_lo, a_hi = search[11], search[12]  # (the fit's α range)
                 row_twist[:] = best
             p += 1
-            _mass_slopes(xs, jac, d, tas[a:b], ratio[a:b], fuel[a:b], g_fuel, dx_dm, mass_at)
+            if unknown == 0:  # (γ the unknown: a climb at a rating)
+                _mass_slopes(xs, jac, d, tas[a:b], ratio[a:b], fuel[a:b], g_fuel, dx_dm,
+                             mass_at)
             # the rates at the nodes and the first that ends the climb
             first = k
             f[:, :] = 0.0
@@ -411,7 +413,7 @@ def _climb_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)
-            if not converged and unknown == 0:  # (γ the unknown: a climb at a rating)
+            if not converged and unknown == 0:
                 for j in range(k):
                     if j >= nn or j > first or not good[j] or not np.isfinite(g_fuel[j]):
                         g_fuel[j] = 0.0

@@ -36,6 +36,7 @@ import numpy.typing as npt
 from perfbox.trim.solver import solve_3x3
 
 FloatArray = npt.NDArray[np.float64]
+ArrayLike = npt.ArrayLike
 
 MIN_DENOMINATOR = 0.5
 """A row is left to the plain Picard step where a node's implicit factor 1 - Δh G/2 of the
@@ -43,8 +44,8 @@ trapezoidal step falls below this (a fuel rate so steep in the mass that the lin
 is not to be trusted)."""
 
 
-def unknowns_slope(jac: FloatArray, gamma: FloatArray, kv1: FloatArray, kw: FloatArray,
-                   inertia: FloatArray, weight: FloatArray, mass: FloatArray) -> FloatArray:
+def unknowns_slope(jac: FloatArray, gamma: FloatArray, kv1: ArrayLike, kw: ArrayLike,
+                   inertia: ArrayLike, weight: FloatArray, mass: FloatArray) -> FloatArray:
     """The derivatives of solved trims' unknowns (α, δ_stab, γ) in the mass [rad/kg],
     (3, n).
 
@@ -54,10 +55,10 @@ def unknowns_slope(jac: FloatArray, gamma: FloatArray, kv1: FloatArray, kw: Floa
         The Jacobian of the scaled residuals in (α, δ_stab, γ) at the solution.
     gamma : ndarray, shape (n,)
         Flight-path angle [rad].
-    kv1, kw : ndarray, shape (n,)
+    kv1, kw : array_like, broadcast to (n,)
         The along-path weight term's factors: 1 + the acceleration factor, and the wind
         gradient's [-].
-    inertia : ndarray, shape (n,)
+    inertia : array_like, broadcast to (n,)
         The inertia term m dV/dt [N].
     weight, mass : ndarray, shape (n,)
         W [N] and m [kg].

@@ -386,11 +386,8 @@ class TrimModel:
         problem = Problem(self.aircraft, inputs, reuse.twist_terms)
         x = attitude.warm_start
         _, jac = problem.fun_jac(x, np.arange(inputs.size))
-        n = inputs.size
-        inertia = np.zeros(n) if problem.inertia is None else np.broadcast_to(
-            problem.inertia, (n,))
-        return mass_newton.unknowns_slope(jac, x[2], np.broadcast_to(problem.kv1, (n,)),
-                                          np.broadcast_to(inputs.wind_factor, (n,)), inertia,
+        inertia = 0.0 if problem.inertia is None else problem.inertia
+        return mass_newton.unknowns_slope(jac, x[2], problem.kv1, inputs.wind_factor, inertia,
                                           problem.weight, inputs.mass)
 
     def _flies_twist(self, twist: FloatArray) -> bool:

@@ -275,7 +275,6 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     fast = choosing and hasattr(model, "compiled_trims")
     count = 0  # the passes run, the compiled ones included
     for passes in range(1, max_passes + 1):
-        ran = None
         if fast and (passes > TWIST_PASS or (passes == 1 and choosing)
                      or not strategic[~done].any()):
             fast = False  # (once: a row handed back is flown by the numpy passes)
@@ -320,7 +319,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
                 prior = (last_nodes, last_trimmed, None if picked.size == at.size else picked)
             else:
                 prior = (nodes, trimmed, None if whole else np.flatnonzero(sel))
-        if steps is not None and warm is not None and ran is None:
+        if steps is not None and warm is not None:
             warm = steps.start(warm, y.mass[rows, cols])
         if whole:
             nodes, trimmed, rates, bad = _pass(segment, model, scenarios, idx, s, y, rows, cols,
