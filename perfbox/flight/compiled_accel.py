@@ -18,7 +18,8 @@ one compiled call, as the numpy pass does them:
   pass's unknowns), the rates dt/dCAS, dx/dCAS, dm/dCAS, dh/dCAS with the CAS's partial
   derivatives, the end test (no speed gained, or none lost in a deceleration);
 - the trapezoidal rule (or Euler) over the CAS, and the convergence test on the masses
-  and altitudes of :mod:`perfbox.flight.sweep`;
+  and altitudes of :mod:`perfbox.flight.sweep`; from a row's second compiled pass on,
+  the secant step on its altitudes (:mod:`perfbox.flight.altitude_secant`);
 - a scenario with a strategy chooses its nodes' twist in the sweep's twist pass, as the
   climb's compiled passes choose it (:func:`perfbox.flight.compiled_climb._twist_pass`).
 
@@ -45,7 +46,9 @@ from perfbox.aircraft.winglet import kernel as winglet_kernel
 from perfbox.atmosphere import constants as atc
 from perfbox.atmosphere import kernels as atk
 from perfbox.flight import compiled_climb
+from perfbox.flight.altitude_secant import MIN_CHANGE_M
 from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
+from perfbox.flight.mass_newton import MIN_DENOMINATOR
 from perfbox.flight.model import AccelTrims
 from perfbox.flight.segments import Accel, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -138,7 +141,7 @@ def run(segment: Accel, trims: AccelTrims, rows: IntArray, at: IntArray,
               first_moved, rho, passes, rules.max_passes, rules.mass_tolerance_kg,
               rules.altitude_tolerance_m, rules.predicted_stop, rules.max_contraction,
               rules.predictable, rules.euler, choose_row, per_search, rules.twist_pass,
-              constants, engine, *out)
+              rules.altitude_secant, constants, engine, *out)
 
     _run_rows(part, offsets, n)
     if not (out.passes > passes).any():
@@ -200,7 +203,7 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                 mass_tol: float, alt_tol: float, predicted_stop: float,
                 max_contraction: float, predictable: bool, euler: bool,
                 choose_row: BoolArray, per_search: FloatArray, twist_pass: int,
-                search: tuple[Any, ...] | None, engine: tuple[Any, ...] | None,
+                secant: bool, search: tuple[Any, ...] | None, engine: tuple[Any, ...] | None,
                 out_x: FloatArray, out_r: FloatArray, out_conv: BoolArray,
                 out_iter: npt.NDArray[np.int64], out_inside: BoolArray, state_at: FloatArray,
                 out_twist: FloatArray, state: npt.NDArray[np.int64],
@@ -211,17 +214,25 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     [kt/ft] and crosswind [kt]; ``state_at`` (4, n) receives each node's (t, x, m, h) of
     its last pass. A row with ``choose_row`` chooses its nodes' twist in pass
     ``twist_pass`` as :func:`perfbox.flight.compiled_climb._climb_rows` does
-    (``per_search``: each node's strategy code and cost index [kg/s])."""
+    (``per_search``: each node's strategy code and cost index [kg/s]). With ``secant`` a
+    row's next pass starts from the secant step on its altitudes
+    (:mod:`perfbox.flight.altitude_secant`), as the numpy passes' does."""
     k = s.shape[1]
     f = np.zeros((4, k))
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
     blank = np.zeros((1, 3, 1))
+    # the last pass's rates, altitudes and integrated nodes, for the secant step
+    f_before = np.zeros((4, k))
+    h_before = np.zeros(k)
+    used_before = np.zeros(k, dtype=np.bool_)
+    twist_before = np.zeros(k)
     for i in range(first_row, stop_row):
         r = order[i]
         a, b = offsets[i], offsets[i + 1]
         nn = b - a
         p = passes0
+        stepping = False  # (no pass of this row's before the first compiled one)
         flown = twist
         a_lo, a_hi = alpha_lo_deg, alpha_hi_deg  # (the fit's with a twist flown)
         row_offset = offset_deg[a:b].copy()
@@ -377,12 +388,88 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
             converged = _converged(new, ym, yh, r, min(nn, first + 1), good, p, first_moved,
                                    rho, mass_tol, alt_tol, predictable, predicted_stop,
                                    max_contraction, p < twist_pass and not chosen)
+            if secant:
+                # (a node whose twist changed between the passes has no secant)
+                for j in range(k):
+                    used = j < nn and j <= first and good[j]
+                    held = row_twist[j] if j < nn else math.nan
+                    if not converged and stepping:
+                        same = held == twist_before[j] or (
+                            math.isnan(held) and math.isnan(twist_before[j]))
+                        for u in range(4):
+                            f_before[u, j] = _secant(f[u, j], f_before[u, j], yh[r, j],
+                                                     h_before[j],
+                                                     used and used_before[j] and same)
+                    used_before[j] = used
+                    twist_before[j] = held
+                if not converged and stepping:
+                    _secant_step(s, r, yh, new, f_before, euler)
+                for j in range(k):
+                    h_before[j] = yh[r, j]
+                    for u in range(4):
+                        f_before[u, j] = f[u, j]
+                stepping = True
             _commit(a, nn, r, xs, rs, cv, it, ins, row_twist, new, yt, yx, ym, yh, warm, out_x,
                     out_r, out_conv, out_iter, out_inside, state_at, out_twist)
             done_passes[i] = p
             if converged:
                 state[i] = 1
                 break
+
+
+@_per_row
+def _secant(f: float, f_before: float, h: float, h_before: float, used: bool) -> float:
+    """A rate's secant in the altitude between two passes, as
+    :func:`perfbox.flight.altitude_secant.slopes` forms it (0 where it forms none)."""
+    dh = h - h_before
+    if not used or not abs(dh) >= MIN_CHANGE_M:
+        return 0.0
+    g = (f - f_before) / dh
+    return g if np.isfinite(g) else 0.0
+
+
+@_per_row
+def _secant_step(s: FloatArray, r: int, yh: FloatArray, new: FloatArray, g: FloatArray,
+                 euler: bool) -> None:
+    """Row ``r``'s next states ``new`` (4, K), integrated from the trims at the altitudes
+    ``yh[r]``, moved by the secant step of the rates' secants ``g`` (4, K), as
+    :func:`perfbox.flight.altitude_secant.stepped` moves them (left as they are where it
+    would leave them)."""
+    k = s.shape[1]
+    out = np.empty((4, k))
+    for u in range(4):
+        out[u, 0] = new[u, 0]
+    c = 0.0
+    ok = True
+    for j in range(1, k):
+        ds = s[r, j] - s[r, j - 1]
+        e0 = new[3, j - 1] - yh[r, j - 1]
+        if euler:
+            c = c + ds * g[3, j - 1] * (e0 + c)
+        else:
+            e1 = new[3, j] - yh[r, j]
+            den = 1.0 - 0.5 * ds * g[3, j]
+            ok = ok and den >= MIN_DENOMINATOR
+            c = (c * (1.0 + 0.5 * ds * g[3, j - 1])
+                 + 0.5 * ds * (g[3, j - 1] * e0 + g[3, j] * e1)) / den
+        out[3, j] = new[3, j] + c
+    sums = np.zeros(3)
+    for j in range(1, k):
+        ds = s[r, j] - s[r, j - 1]
+        for u in range(3):
+            before = g[u, j - 1] * (out[3, j - 1] - yh[r, j - 1])
+            if euler:
+                sums[u] += ds * before
+            else:
+                sums[u] += 0.5 * ds * (before + g[u, j] * (out[3, j] - yh[r, j]))
+            out[u, j] = new[u, j] + sums[u]
+    for j in range(k):
+        for u in range(4):
+            ok = ok and np.isfinite(out[u, j])
+    if ok:
+        for j in range(k):
+            for u in range(4):
+                new[u, j] = out[u, j]
 
 
 @_per_row

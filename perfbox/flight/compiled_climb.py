@@ -79,6 +79,9 @@ class Rules:
     max_passes: int
     euler: bool
     twist_pass: int
+    altitude_secant: bool = False
+    """Whether an acceleration's passes take the secant step on its altitudes
+    (:mod:`perfbox.flight.altitude_secant`)."""
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ import numpy.typing as npt
 from perfbox.trim.solver import solve_3x3
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 ArrayLike = npt.ArrayLike
 
 MIN_DENOMINATOR = 0.5
@@ -95,22 +96,30 @@ def corrected(s: FloatArray, mass_at: FloatArray, mass_new: FloatArray, g: Float
     the row's last). A row whose step is not finite, or whose implicit factor falls below
     :data:`MIN_DENOMINATOR`, keeps ``mass_new``.
     """
+    return correction(s, mass_at, mass_new, g, euler)[0]
+
+
+def correction(s: FloatArray, at: FloatArray, new: FloatArray, g: FloatArray, euler: bool
+               ) -> tuple[FloatArray, BoolArray]:
+    """The step of :func:`corrected` of any state integrated over ``s`` (m, K) whose rates'
+    derivative in that state is ``g``: the corrected states, and which rows it corrected
+    (the others keep ``new``)."""
     m, k = s.shape
-    out = mass_new.copy()
+    out = new.copy()
     c = np.zeros(m)
     ok = np.ones(m, dtype=bool)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for j in range(1, k):
             ds = s[:, j] - s[:, j - 1]
-            e0 = mass_new[:, j - 1] - mass_at[:, j - 1]
+            e0 = new[:, j - 1] - at[:, j - 1]
             if euler:
                 c = c + ds * g[:, j - 1] * (e0 + c)
             else:
-                e1 = mass_new[:, j] - mass_at[:, j]
+                e1 = new[:, j] - at[:, j]
                 den = 1.0 - 0.5 * ds * g[:, j]
                 ok &= den >= MIN_DENOMINATOR
                 c = (c * (1.0 + 0.5 * ds * g[:, j - 1])
                      + 0.5 * ds * (g[:, j - 1] * e0 + g[:, j] * e1)) / den
             out[:, j] += c
     ok &= np.isfinite(out).all(axis=1)
-    return np.where(ok[:, None], out, mass_new)
+    return np.where(ok[:, None], out, new), ok

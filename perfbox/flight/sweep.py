@@ -19,7 +19,9 @@ settled also stops when its last change is small (:data:`PREDICTED_STOP`) and
 the contraction its first two passes measured predicts the next change within
 the tolerance. A climb's (or idle descent's) next pass starts from a Newton step
 on the masses (:mod:`perfbox.flight.mass_newton`), not from the masses the pass
-integrated: the same fixed point, one pass fewer. Typically 2–4 passes. The
+integrated, and an acceleration's from a secant step on its altitudes
+(:mod:`perfbox.flight.altitude_secant`): the same fixed point, a pass fewer. Typically
+2–4 passes. The
 strategies choose each node's twist in pass :data:`TWIST_PASS`, at the masses the
 passes before integrated (those fly the reference twist: the first pass's masses
 are the start's, too far off for a choice worth its search), and keep it after; a
@@ -46,7 +48,14 @@ import numpy as np
 import numpy.typing as npt
 
 from perfbox import atmosphere as atm
-from perfbox.flight import actuator, compiled_accel, compiled_climb, compiled_level, mass_newton
+from perfbox.flight import (
+    actuator,
+    altitude_secant,
+    compiled_accel,
+    compiled_climb,
+    compiled_level,
+    mass_newton,
+)
 from perfbox.flight.model import NodeModel
 from perfbox.flight.segments import Accel, Climb, Level, NodeStates, Segment, node_conditions
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -214,6 +223,14 @@ def _mass_only(segment: Segment, scenarios: Scenarios) -> bool:
         scenarios.wind_model is None or not scenarios.wind_model.needs_course)
 
 
+def _steps_altitudes(segment: Segment, mass_only: bool, predictable: bool) -> bool:
+    """Whether a sweep's passes take the secant step on its altitudes
+    (:mod:`perfbox.flight.altitude_secant`): an acceleration whose altitudes move between
+    passes (not ``mass_only``), where the wind does not depend on the course
+    (``predictable``)."""
+    return isinstance(segment, Accel) and not mass_only and predictable
+
+
 def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int, int]
                ) -> IntArray:
     grid = np.zeros(shape, dtype=bool)
@@ -264,6 +281,10 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     # a climb's (or idle descent's) next masses by the Newton step (mass_newton)
     steps = (_MassSteps.of(m, k, rows.size) if reuse and isinstance(segment, Climb)
              and hasattr(model, "mass_slopes") else None)
+    # an acceleration's next states by the secant step on its altitudes (altitude_secant),
+    # from its last numpy pass: the rates, altitudes, integrated nodes and twists flown
+    secant = _steps_altitudes(segment, reuse, predictable)
+    before: tuple[FloatArray, FloatArray, BoolArray, FloatArray] | None = None
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
     first_moved = rho = None
@@ -285,6 +306,7 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
                                    first_moved, rho, passes - 1, max_passes, euler,
                                    predictable)
             if ran is not None:
+                before = None
                 if steps is not None:
                     steps.recorded = False  # (the compiled passes ran on from them)
                 ran_warm = ran.trimmed.attitude.warm_start  # type: ignore[union-attr]
@@ -395,6 +417,19 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             # the rows going on start their next pass from the Newton step's masses
             step = mass_newton.corrected(s, y.mass, new[2], np.where(used, steps.g, 0.0), euler)
             new[2] = np.where((converged | done)[:, None], new[2], step)
+        if secant:
+            # (a node whose twist changed between the passes has no secant in the altitude)
+            held = np.full((m, k), np.nan)
+            if flown is not None:
+                held[rows, cols] = flown
+            going = ~(converged | done)
+            if before is not None and going.any():
+                same = (held == before[3]) | (np.isnan(held) & np.isnan(before[3]))
+                g = altitude_secant.slopes(f, before[0], y.h, before[1],
+                                           used & before[2] & same)
+                new = np.where(going[None, :, None],
+                               altitude_secant.stepped(s, y.h, new, g, euler), new)
+            before = (f.copy(), y.h.copy(), used, held)
         keep = done[:, None]
         y = NodeStates(*(np.where(keep, old, n) for old, n in
                          zip((y.t, y.x, y.mass, y.h), new, strict=True)))
@@ -473,7 +508,8 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
     rules = compiled_climb.Rules(
         mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
         predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
-        predictable=predictable, max_passes=max_passes, euler=euler, twist_pass=TWIST_PASS)
+        predictable=predictable, max_passes=max_passes, euler=euler, twist_pass=TWIST_PASS,
+        altitude_secant=_steps_altitudes(segment, _mass_only(segment, scenarios), predictable))
     rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
     twist_at = (np.full(at.size, model.reference_twist_deg) if twist is None else twist[at])
     if isinstance(segment, Accel):  # its nodes' conditions move with their altitudes
