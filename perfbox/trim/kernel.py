@@ -371,14 +371,16 @@ _per_point = compiled.PerPoint()  # the per-point functions, compiled on first u
 _driver: Callable[..., Any] | None = None
 _INLINE = ("_locate", "_lookup", "_polynomial", "_max_abs", "_newton_step",
            "_winglet", "_table_values", "_angles", "_combined",
-           "_coefficients", "_state", "_residual", "_residual_jacobian")
+           "_coefficients", "_state", "_residual", "_residual_jacobian", "_increments")
 """Inlined by numba into their callers: a compiled call that passes arrays counts their
 references (atomic operations), which costs more than most of these functions
 themselves. The driver evaluates the residuals at one place, and the lookups of a
 kind of table are one loop, so that each is compiled once. :func:`_increments` (the
-configuration's lookups, called only for a configured problem) stays a call: inlined it
-added about 3 s more to the first compile (measured, on a two-core machine) for 20-30 %
-less time in the configured iterations."""
+configuration's lookups, called only for a configured problem) is inlined too: as a call
+it passed its two groups' tables and its work arrays (some twenty arrays) at every
+evaluation, and the configured iterations took 3x the time they take inlined (the
+approach decelerations of 500 whole flights, 49,000 trims: 96 ms against 32 ms in the
+kernel, on a two-core machine), for a first compile about 3 s longer."""
 
 
 def _compiled() -> Callable[..., Any]:
