@@ -48,7 +48,6 @@ from perfbox.atmosphere import kernels as atk
 from perfbox.flight import compiled_climb
 from perfbox.flight.altitude_secant import MIN_CHANGE_M
 from perfbox.flight.compiled_climb import Passes, Rules, _layout, _outputs, _run_rows, _search_args
-from perfbox.flight.mass_newton import MIN_DENOMINATOR
 from perfbox.flight.model import AccelTrims
 from perfbox.flight.segments import Accel, NodeStates
 from perfbox.flight.state import NodeConditions, Scenarios, TrimmedNodes
@@ -172,7 +171,7 @@ def _compiled() -> Callable[..., Any]:
             "_rated_points": engine_kernel._compiled("_rated_points"),
             "_terms_points": winglet_kernel._terms_points,
             "_twist_pass": compiled_climb._twist_pass, "_converged": compiled_climb._converged,
-            "_commit": compiled_climb._commit})
+            "_commit": compiled_climb._commit, "_corrected_row": compiled_climb._corrected_row})
         _driver = globals()["_accel_rows"]
     return _driver
 
@@ -182,7 +181,7 @@ def _unbound(*args: Any) -> Any:  # bound to the compiled functions on compiling
 
 
 _newton_points = _rated_points = _terms_points = _unbound
-_twist_pass = _converged = _commit = _unbound
+_twist_pass = _converged = _commit = _corrected_row = _unbound
 # the standard atmosphere's own functions, compiled with this module's
 _t_std, _p, _qc_from_cas, _mach_from_qc = atk._t_std, atk._p, atk._qc_from_cas, atk._mach_from_qc
 _sound, _dt_dh = atk._sound, atk._dt_dh
@@ -437,22 +436,9 @@ def _secant_step(s: FloatArray, r: int, yh: FloatArray, new: FloatArray, g: Floa
     would leave them)."""
     k = s.shape[1]
     out = np.empty((4, k))
-    for u in range(4):
+    for u in range(3):
         out[u, 0] = new[u, 0]
-    c = 0.0
-    ok = True
-    for j in range(1, k):
-        ds = s[r, j] - s[r, j - 1]
-        e0 = new[3, j - 1] - yh[r, j - 1]
-        if euler:
-            c = c + ds * g[3, j - 1] * (e0 + c)
-        else:
-            e1 = new[3, j] - yh[r, j]
-            den = 1.0 - 0.5 * ds * g[3, j]
-            ok = ok and den >= MIN_DENOMINATOR
-            c = (c * (1.0 + 0.5 * ds * g[3, j - 1])
-                 + 0.5 * ds * (g[3, j - 1] * e0 + g[3, j] * e1)) / den
-        out[3, j] = new[3, j] + c
+    ok = _corrected_row(s, r, yh[r], new[3], g[3], euler, out[3])
     sums = np.zeros(3)
     for j in range(1, k):
         ds = s[r, j] - s[r, j - 1]

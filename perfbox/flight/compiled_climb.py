@@ -457,27 +457,37 @@ def _newton_masses(s: FloatArray, r: int, ym: FloatArray, new: FloatArray, g_fue
     """Row ``r``'s next masses (``new[2]``, integrated from the trims at ``ym[r]``) corrected
     by the linearised step, as :func:`perfbox.flight.mass_newton.corrected` does (left as
     they are where it would leave them)."""
+    out = np.empty(s.shape[1])
+    if _corrected_row(s, r, ym[r], new[2], g_fuel, euler, out):
+        for j in range(1, out.size):
+            new[2, j] = out[j]
+
+
+@_per_row
+def _corrected_row(s: FloatArray, r: int, at: FloatArray, new: FloatArray, g: FloatArray,
+                   euler: bool, out: FloatArray) -> bool:
+    """The linearised step of :func:`perfbox.flight.mass_newton.correction` on row ``r``:
+    the states ``new`` (K,) integrated from the trims at ``at`` (K,), whose rates'
+    derivative in that state is ``g`` (K,), corrected into ``out`` (K,); whether the step
+    holds (every node's implicit factor at least :data:`MIN_DENOMINATOR`, and finite)."""
     k = s.shape[1]
-    out = np.empty(k)
-    out[0] = new[2, 0]
+    out[0] = new[0]
     c = 0.0
     ok = True
     for j in range(1, k):
         ds = s[r, j] - s[r, j - 1]
-        e0 = new[2, j - 1] - ym[r, j - 1]
+        e0 = new[j - 1] - at[j - 1]
         if euler:
-            c = c + ds * g_fuel[j - 1] * (e0 + c)
+            c = c + ds * g[j - 1] * (e0 + c)
         else:
-            e1 = new[2, j] - ym[r, j]
-            den = 1.0 - 0.5 * ds * g_fuel[j]
+            e1 = new[j] - at[j]
+            den = 1.0 - 0.5 * ds * g[j]
             ok = ok and den >= MIN_DENOMINATOR
-            c = (c * (1.0 + 0.5 * ds * g_fuel[j - 1])
-                 + 0.5 * ds * (g_fuel[j - 1] * e0 + g_fuel[j] * e1)) / den
-        out[j] = new[2, j] + c
+            c = (c * (1.0 + 0.5 * ds * g[j - 1])
+                 + 0.5 * ds * (g[j - 1] * e0 + g[j] * e1)) / den
+        out[j] = new[j] + c
         ok = ok and np.isfinite(out[j])
-    if ok:
-        for j in range(1, k):
-            new[2, j] = out[j]
+    return ok
 
 
 @_per_row
