@@ -20,12 +20,12 @@ the contraction its first two passes measured predicts the next change within
 the tolerance. A climb's (or idle descent's) next pass starts from a Newton step
 on the masses (:mod:`perfbox.flight.mass_newton`), not from the masses the pass
 integrated, and an acceleration's from a secant step on its altitudes
-(:mod:`perfbox.flight.altitude_secant`): the same fixed point, a pass fewer. Typically
-2–4 passes. The
-strategies choose each node's twist in pass :data:`TWIST_PASS`, at the masses the
-passes before integrated (those fly the reference twist: the first pass's masses
-are the start's, too far off for a choice worth its search), and keep it after; a
-scenario with a strategy runs that pass at least. With a twist
+(:mod:`perfbox.flight.altitude_secant`): the same fixed point, a pass fewer.
+Typically 2–4 passes. The strategies choose each node's twist in pass
+:data:`TWIST_PASS`, at the masses the passes before integrated (those fly the
+reference twist: the first pass's masses are the start's, too far off for a
+choice worth its search), and keep it after; a scenario with a strategy runs that
+pass at least. With a twist
 actuator limit (:mod:`perfbox.flight.actuator`) the later passes fly the twist
 the actuator can follow of that choice, at the latest pass's node times, and a
 scenario has converged when that twist, too, has stopped moving (by
