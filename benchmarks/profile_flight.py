@@ -409,7 +409,7 @@ def flight_phases() -> list[tuple[Any, str, str]]:
         (profile, "fly_profile", "fly_profile: every segment"),
         (profile, "profile_summary", "results: summary columns"),
         (profile, "_waypoints", "results: waypoint table"),
-        (profile, "_long_histories", "results: long history frame"),
+        (history, "long_frame", "results: long history frame"),
         (profile, "configuration_columns", "results: configuration columns"),
         (standard, "_climb_phase", "climb phase (climb_cas1 ... accel_level)"),
         (standard, "cruise_cut", "TOD: where the first cruise sweep stops"),
