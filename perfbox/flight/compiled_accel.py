@@ -221,8 +221,9 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
     new = np.empty((4, k))
     good = np.zeros(k, dtype=np.bool_)
     blank = np.zeros((1, 3, 1))
-    # the last pass's rates, altitudes and integrated nodes, for the secant step
+    # the last pass's rates, altitudes, integrated nodes and twists, for the secant step
     f_before = np.zeros((4, k))
+    secants = np.zeros((4, k))
     h_before = np.zeros(k)
     used_before = np.zeros(k, dtype=np.bool_)
     twist_before = np.zeros(k)
@@ -396,13 +397,13 @@ def _accel_rows(first_row: int, stop_row: int, order: IntArray, offsets: IntArra
                         same = held == twist_before[j] or (
                             math.isnan(held) and math.isnan(twist_before[j]))
                         for u in range(4):
-                            f_before[u, j] = _secant(f[u, j], f_before[u, j], yh[r, j],
-                                                     h_before[j],
-                                                     used and used_before[j] and same)
+                            secants[u, j] = _secant(f[u, j], f_before[u, j], yh[r, j],
+                                                    h_before[j],
+                                                    used and used_before[j] and same)
                     used_before[j] = used
                     twist_before[j] = held
                 if not converged and stepping:
-                    _secant_step(s, r, yh, new, f_before, euler)
+                    _secant_step(s, r, yh, new, secants, euler)
                 for j in range(k):
                     h_before[j] = yh[r, j]
                     for u in range(4):

@@ -219,16 +219,21 @@ def _mass_only(segment: Segment, scenarios: Scenarios) -> bool:
     acceleration at a vertical speed or a dV/dt move.)"""
     level_speeds = (isinstance(segment, Accel) and not segment.by_dvdt
                     and not np.any(segment.vs))
-    return (isinstance(segment, Climb | Level) or level_speeds) and (
-        scenarios.wind_model is None or not scenarios.wind_model.needs_course)
+    return (isinstance(segment, Climb | Level) or level_speeds) and _course_free(scenarios)
 
 
-def _steps_altitudes(segment: Segment, mass_only: bool, predictable: bool) -> bool:
+def _course_free(scenarios: Scenarios) -> bool:
+    """Whether the scenarios' wind does not depend on the course (a wind along the course
+    moves the nodes' conditions with their distances)."""
+    return scenarios.wind_model is None or not scenarios.wind_model.needs_course
+
+
+def _steps_altitudes(segment: Segment, scenarios: Scenarios) -> bool:
     """Whether a sweep's passes take the secant step on its altitudes
     (:mod:`perfbox.flight.altitude_secant`): an acceleration whose altitudes move between
-    passes (not ``mass_only``), where the wind does not depend on the course
-    (``predictable``)."""
-    return isinstance(segment, Accel) and not mass_only and predictable
+    passes, where the wind does not depend on the course."""
+    return (isinstance(segment, Accel) and not _mass_only(segment, scenarios)
+            and _course_free(scenarios))
 
 
 def _first_bad(bad: FloatArray, rows: IntArray, cols: IntArray, shape: tuple[int, int]
@@ -276,14 +281,14 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
     f = np.zeros((4, m, k))
     reuse = _mass_only(segment, scenarios)
     # (a wind along the course moves the conditions with the distances: no prediction)
-    predictable = scenarios.wind_model is None or not scenarios.wind_model.needs_course
+    predictable = _course_free(scenarios)
     limit = actuator.Limits.of(model.has_winglet, scenarios, idx, twist0)
     # a climb's (or idle descent's) next masses by the Newton step (mass_newton)
     steps = (_MassSteps.of(m, k, rows.size) if reuse and isinstance(segment, Climb)
              and hasattr(model, "mass_slopes") else None)
     # an acceleration's next states by the secant step on its altitudes (altitude_secant),
     # from its last numpy pass: the rates, altitudes, integrated nodes and twists flown
-    secant = _steps_altitudes(segment, reuse, predictable)
+    secant = _steps_altitudes(segment, scenarios)
     before: tuple[FloatArray, FloatArray, BoolArray, FloatArray] | None = None
     strategic = model.has_winglet & (scenarios.strategy[idx] != FIXED_CODE)
     commanded = None
@@ -413,16 +418,16 @@ def _picard(segment: Segment, model: NodeModel, scenarios: Scenarios, idx: IntAr
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 converged |= steady & ((moved <= PREDICTED_STOP) & (rho <= MAX_CONTRACTION)
                                        & (moved * rho / (1.0 - rho) <= 1.0))
-        if steps is not None and not (converged | done).all():
-            # the rows going on start their next pass from the Newton step's masses
+        going = ~(converged | done)  # the rows that run another pass
+        if steps is not None and going.any():
+            # they start it from the Newton step's masses
             step = mass_newton.corrected(s, y.mass, new[2], np.where(used, steps.g, 0.0), euler)
-            new[2] = np.where((converged | done)[:, None], new[2], step)
+            new[2] = np.where(going[:, None], step, new[2])
         if secant:
             # (a node whose twist changed between the passes has no secant in the altitude)
             held = np.full((m, k), np.nan)
             if flown is not None:
                 held[rows, cols] = flown
-            going = ~(converged | done)
             if before is not None and going.any():
                 same = (held == before[3]) | (np.isnan(held) & np.isnan(before[3]))
                 g = altitude_secant.slopes(f, before[0], y.h, before[1],
@@ -509,7 +514,7 @@ def _compiled_passes(segment: Segment, model: NodeModel, scenarios: Scenarios, i
         mass_tolerance_kg=MASS_TOLERANCE_KG, altitude_tolerance_m=ALTITUDE_TOLERANCE_M,
         predicted_stop=PREDICTED_STOP, max_contraction=MAX_CONTRACTION,
         predictable=predictable, max_passes=max_passes, euler=euler, twist_pass=TWIST_PASS,
-        altitude_secant=_steps_altitudes(segment, _mass_only(segment, scenarios), predictable))
+        altitude_secant=_steps_altitudes(segment, scenarios))
     rho_all = np.full(s.shape[0], np.nan) if rho is None else np.array(rho, dtype=float)
     twist_at = (np.full(at.size, model.reference_twist_deg) if twist is None else twist[at])
     if isinstance(segment, Accel):  # its nodes' conditions move with their altitudes
